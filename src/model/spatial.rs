@@ -1,0 +1,272 @@
+//! Minimal spatial algebra (Featherstone, "Rigid Body Dynamics Algorithms", ch. 2), in the
+//! `[angular; linear]` order, over fixed-size nalgebra types so that nothing allocates.
+//!
+//! A [`Pose`] `aMb` maps coordinates of frame b into frame a: `p_a = R p_b + t`.
+
+use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
+
+/// Rigid transform `aMb` (rotation and translation of frame b seen from frame a).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub rot: Matrix3<f64>,
+    pub trans: Vector3<f64>,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Pose {
+    pub const IDENTITY: Pose = Pose {
+        rot: Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        trans: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// URDF `<origin xyz rpy>`: fixed-axis roll, pitch, yaw, i.e. `R = Rz(yaw) Ry(pitch) Rx(roll)`.
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
+        let rot = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner();
+        Pose {
+            rot,
+            trans: Vector3::from(xyz),
+        }
+    }
+
+    /// Rotation by `angle` about the unit `axis` (Rodrigues).
+    pub fn rotation(axis: &Unit<Vector3<f64>>, angle: f64) -> Pose {
+        Pose {
+            rot: Rotation3::from_axis_angle(axis, angle).into_inner(),
+            trans: Vector3::zeros(),
+        }
+    }
+
+    pub fn translation(t: Vector3<f64>) -> Pose {
+        Pose {
+            rot: Matrix3::identity(),
+            trans: t,
+        }
+    }
+
+    /// `aMc = aMb * bMc`.
+    #[inline]
+    pub fn compose(&self, other: &Pose) -> Pose {
+        Pose {
+            rot: self.rot * other.rot,
+            trans: self.rot * other.trans + self.trans,
+        }
+    }
+
+    #[inline]
+    pub fn inverse(&self) -> Pose {
+        let rt = self.rot.transpose();
+        Pose {
+            rot: rt,
+            trans: -(rt * self.trans),
+        }
+    }
+
+    #[inline]
+    pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * p + self.trans
+    }
+
+    /// Motion vector given in b, expressed in a.
+    #[inline]
+    pub fn act_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
+        let w = self.rot * m.fixed_rows::<3>(0);
+        let v = self.rot * m.fixed_rows::<3>(3) + self.trans.cross(&w);
+        stack(&w, &v)
+    }
+
+    /// Motion vector given in a, expressed in b.
+    #[inline]
+    pub fn inv_act_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
+        let wa: Vector3<f64> = m.fixed_rows::<3>(0).into();
+        let va: Vector3<f64> = m.fixed_rows::<3>(3).into();
+        let rt = self.rot.transpose();
+        stack(&(rt * wa), &(rt * (va - self.trans.cross(&wa))))
+    }
+
+    /// Force vector (moment; force) given in b, expressed in a.
+    #[inline]
+    pub fn act_force(&self, f: &Vector6<f64>) -> Vector6<f64> {
+        let fl = self.rot * f.fixed_rows::<3>(3);
+        let n = self.rot * f.fixed_rows::<3>(0) + self.trans.cross(&fl);
+        stack(&n, &fl)
+    }
+
+    /// Force vector given in a, expressed in b.
+    #[inline]
+    pub fn inv_act_force(&self, f: &Vector6<f64>) -> Vector6<f64> {
+        let na: Vector3<f64> = f.fixed_rows::<3>(0).into();
+        let fa: Vector3<f64> = f.fixed_rows::<3>(3).into();
+        let rt = self.rot.transpose();
+        stack(&(rt * (na - self.trans.cross(&fa))), &(rt * fa))
+    }
+
+    /// The 6×6 motion transform `bXa` (coordinates in a → coordinates in b).
+    pub fn inv_motion_matrix(&self) -> Matrix6<f64> {
+        let rt = self.rot.transpose();
+        let mut x = Matrix6::zeros();
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&rt);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&rt);
+        x.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(-rt * skew(&self.trans)));
+        x
+    }
+}
+
+#[inline]
+pub fn stack(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
+}
+
+#[inline]
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Motion cross product `v × m`.
+#[inline]
+pub fn cross_motion(v: &Vector6<f64>, m: &Vector6<f64>) -> Vector6<f64> {
+    let w: Vector3<f64> = v.fixed_rows::<3>(0).into();
+    let vl: Vector3<f64> = v.fixed_rows::<3>(3).into();
+    let mw: Vector3<f64> = m.fixed_rows::<3>(0).into();
+    let mv: Vector3<f64> = m.fixed_rows::<3>(3).into();
+    stack(&w.cross(&mw), &(w.cross(&mv) + vl.cross(&mw)))
+}
+
+/// Force cross product `v ×* f`.
+#[inline]
+pub fn cross_force(v: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
+    let w: Vector3<f64> = v.fixed_rows::<3>(0).into();
+    let vl: Vector3<f64> = v.fixed_rows::<3>(3).into();
+    let n: Vector3<f64> = f.fixed_rows::<3>(0).into();
+    let fl: Vector3<f64> = f.fixed_rows::<3>(3).into();
+    stack(&(w.cross(&n) + vl.cross(&fl)), &w.cross(&fl))
+}
+
+/// Spatial inertia of a rigid body: mass, centre of mass `com` and rotational inertia about the
+/// centre of mass `inertia_com`, all in the body frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertia {
+    pub mass: f64,
+    pub com: Vector3<f64>,
+    pub inertia_com: Matrix3<f64>,
+}
+
+impl Inertia {
+    pub const ZERO: Inertia = Inertia {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        inertia_com: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// `I v`: momentum of the body moving with spatial velocity `v`.
+    #[inline]
+    pub fn mul_motion(&self, v: &Vector6<f64>) -> Vector6<f64> {
+        let w: Vector3<f64> = v.fixed_rows::<3>(0).into();
+        let vl: Vector3<f64> = v.fixed_rows::<3>(3).into();
+        let h = self.mass * (vl - self.com.cross(&w));
+        let n = self.inertia_com * w + self.com.cross(&h);
+        stack(&n, &h)
+    }
+
+    /// The inertia expressed in frame a, given `aMb` and the inertia in b.
+    #[inline]
+    pub fn transformed(&self, a_m_b: &Pose) -> Inertia {
+        Inertia {
+            mass: self.mass,
+            com: a_m_b.act_point(&self.com),
+            inertia_com: a_m_b.rot * self.inertia_com * a_m_b.rot.transpose(),
+        }
+    }
+
+    /// Sum of two inertias expressed in the same frame (parallel-axis theorem).
+    pub fn add(&self, o: &Inertia) -> Inertia {
+        let mass = self.mass + o.mass;
+        if mass <= 0.0 {
+            return Inertia::ZERO;
+        }
+        let com = (self.com * self.mass + o.com * o.mass) / mass;
+        let shift = |i: &Inertia| {
+            let d = i.com - com;
+            i.inertia_com + i.mass * (Matrix3::identity() * d.dot(&d) - d * d.transpose())
+        };
+        Inertia {
+            mass,
+            com,
+            inertia_com: shift(self) + shift(o),
+        }
+    }
+
+    /// The 6×6 matrix form `[Ic + m cx cxᵀ, m cx; m cxᵀ, m 1]`.
+    pub fn matrix(&self) -> Matrix6<f64> {
+        let cx = skew(&self.com);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(self.inertia_com + self.mass * cx * cx.transpose()));
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(self.mass * cx));
+        m.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(self.mass * cx.transpose()));
+        m.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * self.mass));
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose() -> Pose {
+        Pose::from_xyz_rpy([0.3, -0.2, 0.5], [0.4, -1.1, 2.0])
+    }
+
+    #[test]
+    fn inverse_round_trips() {
+        let p = pose();
+        let i = p.compose(&p.inverse());
+        assert!((i.rot - Matrix3::identity()).norm() < 1e-14);
+        assert!(i.trans.norm() < 1e-14);
+    }
+
+    #[test]
+    fn motion_and_force_actions_match_matrices() {
+        let p = pose();
+        let m = Vector6::new(0.1, -0.4, 0.7, 1.0, 2.0, -3.0);
+        let back = p.inv_act_motion(&p.act_motion(&m));
+        assert!((back - m).norm() < 1e-13);
+        assert!((p.inv_motion_matrix() * m - p.inv_act_motion(&m)).norm() < 1e-13);
+        // Power is frame invariant: fᵀv is the same in both frames.
+        let f = Vector6::new(0.5, 0.2, -0.1, 3.0, -1.0, 0.25);
+        let pa = p.act_force(&f).dot(&p.act_motion(&m));
+        assert!((pa - f.dot(&m)).abs() < 1e-12);
+        assert!((p.inv_act_force(&p.act_force(&f)) - f).norm() < 1e-13);
+    }
+
+    #[test]
+    fn inertia_matrix_matches_mul_and_transform() {
+        let i = Inertia {
+            mass: 1.3,
+            com: Vector3::new(0.1, 0.02, -0.05),
+            inertia_com: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.04),
+        };
+        let v = Vector6::new(0.3, -0.2, 0.1, 0.5, 0.7, -0.9);
+        assert!((i.matrix() * v - i.mul_motion(&v)).norm() < 1e-14);
+        // I_a = bXaᵀ I_b bXa
+        let p = pose();
+        let xa = p.inv_motion_matrix();
+        let ia = xa.transpose() * i.matrix() * xa;
+        assert!((i.transformed(&p).matrix() - ia).norm() < 1e-12);
+        // Adding two halves gives the whole.
+        let half = Inertia {
+            mass: 0.65,
+            com: i.com,
+            inertia_com: i.inertia_com / 2.0,
+        };
+        let sum = half.add(&half);
+        assert!((sum.matrix() - i.matrix()).norm() < 1e-14);
+    }
+}

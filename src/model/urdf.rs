@@ -1,0 +1,249 @@
+//! URDF → [`Model`]: each arm is the serial chain from the URDF's root link to a named tip link.
+//!
+//! Fixed joints are folded away: a fixed child's inertia is merged into the moving body that
+//! carries it, and fixed placements are composed into the next joint's placement (or into the
+//! tip frame). Links before the first moving joint are attached to the world and do not move.
+
+use super::spatial::{Inertia, Pose};
+use super::{Chain, Joint, JointKind, Limits, Model, ModelError};
+use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Which chains are the arms: `(arm name, tip link name)`.
+pub type ArmSpec<'a> = (&'a str, &'a str);
+
+/// Read and build a model from a URDF file.
+pub fn load_file(path: &Path, arms: &[ArmSpec], gravity: Vector3<f64>) -> Result<Model, ModelError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+        file: file.clone(),
+        reason: e.to_string(),
+    })?;
+    build(&file, &text, arms, gravity)
+}
+
+/// Build a model from URDF text; `file` names the source in errors.
+pub fn build(
+    file: &str,
+    text: &str,
+    arms: &[ArmSpec],
+    gravity: Vector3<f64>,
+) -> Result<Model, ModelError> {
+    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Xml {
+        file: file.to_string(),
+        reason: e.to_string(),
+    })?;
+    let err = |element: String, reason: String| ModelError::Invalid {
+        file: file.to_string(),
+        element,
+        reason,
+    };
+    if !gravity.iter().all(|g| g.is_finite()) {
+        return Err(err("gravity".into(), "must be finite".into()));
+    }
+    if arms.is_empty() {
+        return Err(err("arms".into(), "no arm (tip link) was given".into()));
+    }
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    // The joint whose child is a given link: the tree's parent pointers.
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        for end in [&j.parent.link, &j.child.link] {
+            if !links.contains_key(end.as_str()) {
+                return Err(err(
+                    format!("joint '{}'", j.name),
+                    format!("refers to link '{end}', which is not defined"),
+                ));
+            }
+        }
+        if parent_joint.insert(j.child.link.as_str(), j).is_some() {
+            return Err(err(
+                format!("link '{}'", j.child.link),
+                "is the child of more than one joint (not a tree)".into(),
+            ));
+        }
+    }
+    let mut chains = Vec::with_capacity(arms.len());
+    for (arm, tip) in arms {
+        if !links.contains_key(tip) {
+            return Err(err(
+                format!("arm '{arm}'"),
+                format!("tip link '{tip}' is not a link of robot '{}'", robot.name),
+            ));
+        }
+        // Walk from the tip to the root, then reverse.
+        let mut path = Vec::new();
+        let mut link = *tip;
+        while let Some(j) = parent_joint.get(link) {
+            if path.len() > robot.joints.len() {
+                return Err(err(format!("link '{link}'"), "lies on a kinematic loop".into()));
+            }
+            path.push(*j);
+            link = j.parent.link.as_str();
+        }
+        path.reverse();
+        let root = link.to_string();
+        chains.push(build_chain(file, arm, tip, &root, &path, &links, gravity)?);
+    }
+    // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
+    for (i, a) in chains.iter().enumerate() {
+        for b in &chains[i + 1..] {
+            if let Some(j) = a.joints.iter().find(|j| b.joints.iter().any(|k| k.name == j.name)) {
+                return Err(err(
+                    format!("joint '{}'", j.name),
+                    format!("belongs to both arms '{}' and '{}'", a.name, b.name),
+                ));
+            }
+        }
+    }
+    Ok(Model {
+        robot_name: robot.name,
+        source: file.to_string(),
+        chains,
+        gravity,
+    })
+}
+
+fn build_chain(
+    file: &str,
+    arm: &str,
+    tip: &str,
+    root: &str,
+    path: &[&urdf_rs::Joint],
+    links: &HashMap<&str, &urdf_rs::Link>,
+    gravity: Vector3<f64>,
+) -> Result<Chain, ModelError> {
+    let err = |element: String, reason: String| ModelError::Invalid {
+        file: file.to_string(),
+        element,
+        reason,
+    };
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut bodies: Vec<Inertia> = Vec::new();
+    // Placement of the current link frame in the last moving body's frame (or in the world).
+    let mut pending = Pose::IDENTITY;
+    for j in path {
+        let origin = Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+        let where_ = format!("joint '{}'", j.name);
+        if !origin.trans.iter().chain(origin.rot.iter()).all(|x| x.is_finite()) {
+            return Err(err(where_, "<origin> is not finite".into()));
+        }
+        let child = links[j.child.link.as_str()];
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
+            urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+            urdf_rs::JointType::Fixed => None,
+            ref other => {
+                return Err(err(
+                    where_,
+                    format!(
+                        "type '{other:?}' is not supported in an arm chain (revolute, continuous, prismatic or fixed)"
+                    )
+                    .to_lowercase(),
+                ))
+            }
+        };
+        let link_inertia = link_inertia(file, child)?;
+        match kind {
+            None => {
+                pending = pending.compose(&origin);
+                if let Some(last) = bodies.last_mut() {
+                    *last = last.add(&link_inertia.transformed(&pending));
+                }
+            }
+            Some(kind) => {
+                let a = Vector3::from(j.axis.xyz.0);
+                let n = a.norm();
+                if !n.is_finite() || n < 1e-9 {
+                    return Err(err(where_, "<axis xyz> must be a non-zero finite vector".into()));
+                }
+                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+                let lim = &j.limit;
+                let (lower, upper) = if continuous || lim.lower >= lim.upper {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (lim.lower, lim.upper)
+                };
+                let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+                joints.push(Joint {
+                    name: j.name.clone(),
+                    kind,
+                    axis: Unit::new_normalize(a),
+                    placement: pending.compose(&origin),
+                    limits: Limits {
+                        lower,
+                        upper,
+                        effort: positive_or_inf(lim.effort),
+                        velocity: positive_or_inf(lim.velocity),
+                    },
+                });
+                bodies.push(link_inertia);
+                pending = Pose::IDENTITY;
+            }
+        }
+    }
+    if joints.is_empty() {
+        return Err(err(
+            format!("arm '{arm}'"),
+            format!("the chain from '{root}' to tip '{tip}' has no moving joint"),
+        ));
+    }
+    for (j, b) in joints.iter().zip(&bodies) {
+        if b.mass <= 0.0 {
+            return Err(err(
+                format!("joint '{}'", j.name),
+                "moves a body of zero mass (its link and fixed children have no <inertial>)".into(),
+            ));
+        }
+    }
+    Ok(Chain {
+        name: arm.to_string(),
+        root_link: root.to_string(),
+        tip_link: tip.to_string(),
+        joints,
+        bodies,
+        tip: pending,
+        gravity,
+    })
+}
+
+/// A link's inertia in its own frame; checks mass and positive-definiteness.
+fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
+    let err = |reason: String| ModelError::Invalid {
+        file: file.to_string(),
+        element: format!("link '{}' <inertial>", link.name),
+        reason,
+    };
+    let i = &link.inertial;
+    let m = i.mass.value;
+    let t = &i.inertia;
+    let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+    if !m.is_finite() || !tensor.iter().all(|x| x.is_finite()) {
+        return Err(err("mass and inertia must be finite".into()));
+    }
+    if m < 0.0 {
+        return Err(err(format!("<mass value=\"{m}\"> must be positive")));
+    }
+    if m == 0.0 {
+        if tensor.norm() != 0.0 {
+            return Err(err("zero <mass> with a non-zero <inertia>".into()));
+        }
+        return Ok(Inertia::ZERO);
+    }
+    let eig = SymmetricEigen::new(tensor).eigenvalues;
+    let min = eig.min();
+    if min <= 0.0 {
+        return Err(err(format!(
+            "<inertia> is not positive-definite (smallest eigenvalue {min:e})"
+        )));
+    }
+    let origin = Pose::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
+    let body = Inertia {
+        mass: m,
+        com: Vector3::zeros(),
+        inertia_com: tensor,
+    };
+    Ok(body.transformed(&origin))
+}
