@@ -78,10 +78,10 @@
     <parent link="left_link_3"/><child link="left_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 1 cm sphere centred on it -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
   <link name="left_ee">
-    <visual><geometry><sphere radius="0.01"/></geometry><material name="red"/></visual>
-    <collision><geometry><sphere radius="0.01"/></geometry></collision>
+    <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
+    <collision><geometry><sphere radius="0.02"/></geometry></collision>
   </link>
   <!-- right arm: base at x = +0.540 m, z = 0.4 m, facing the other arm -->
   <link name="right_base_link">
@@ -150,9 +150,9 @@
     <parent link="right_link_3"/><child link="right_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 1 cm sphere centred on it -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
   <link name="right_ee">
-    <visual><geometry><sphere radius="0.01"/></geometry><material name="red"/></visual>
-    <collision><geometry><sphere radius="0.01"/></geometry></collision>
+    <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
+    <collision><geometry><sphere radius="0.02"/></geometry></collision>
   </link>
 </robot>

@@ -1,1 +1,4 @@
-fn main() {}
+//! `smcspo`: the offline tool (model inspection, the paper's cases, metrics table, benchmarks).
+fn main() {
+    std::process::exit(smcspo::offline::cli::main());
+}

@@ -1,0 +1,26 @@
+# SMCSPO controller parameters (the `control:` section). Units: SI, angles in radians.
+# Table 2 of the paper (the SMCSPO design parameters) did not survive; these follow the design
+# rule of eq 27 from one bandwidth and two boundary layers (see README, "Design parameters").
+control:
+  # model: τ = M(θ̂) α3 ū + h(θ̂, θ̂̇) from the URDF; paper: τ = A α3 ū (the paper's eq 28–30)
+  decoupling: model
+  # spo: τ̂_ext = M ψ̂ (the paper's method); momentum: De Luca's generalized momentum observer
+  estimator: spo
+  design:
+    # Observer bandwidth λd (rad/s): triple pole at −λd, so ψ̂ lags ψ by about 3/λd = 20 ms.
+    lambda_d: 150.0
+    # Observer boundary layer ε0 (rad): 7x the position noise (±0.08° = ±0.0014 rad), so the
+    # observer stays linear under noise and impacts.
+    eps0: 0.01
+    # Controller boundary layer ε on ŝ (rad/s); K = λd ε.
+    eps: 1.0
+  # Per-joint replacements of `design`, e.g. left_joint_3: {lambda_d: 120.0, eps0: 0.01, eps: 1.0}
+  joint_design: {}
+  # Damping μ of F̂ = J (JᵀJ + μ²I)⁻¹ τ̂ (m): small against the arm's 0.6 m reach.
+  wrench_damping: 0.001
+  # Bandwidth K_O of the momentum observer (1/s): the same first-order lag as the SPO's ψ̂.
+  momentum_gain: 50.0
+  # A measurement gap longer than this (s) re-initialises the observers from the measurement.
+  max_dt_s: 0.05
+  # The estimate is marked invalid for this long (s) after a (re)start.
+  warmup_s: 0.1

@@ -1,0 +1,565 @@
+//! SMCSPO control of every arm of a [`Model`]: per-joint sliding perturbation observer and
+//! sliding mode control, decoupling through the URDF model or the paper's constant inertia,
+//! the external-torque estimate and the end-effector wrench. Knows nothing of ROS or of the
+//! simulator: one call of [`Controller::update`] per position measurement.
+
+pub mod estimator;
+pub mod linalg;
+pub mod reference;
+pub mod spo;
+pub mod wrench;
+
+use crate::model::{self, ChainData, Model};
+use crate::params::{check_positive, check_range, ParamError, Validate};
+use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
+use nalgebra::{DMatrix, DVector};
+use reference::JointReference;
+use serde::Deserialize;
+use spo::{Desired, Gains, JointDesign, SpoState};
+use std::collections::BTreeMap;
+pub use wrench::Wrench;
+
+/// Longest chain the hot path supports without allocating (stack scratch).
+pub const MAX_JOINTS_PER_ARM: usize = 16;
+
+/// How the per-joint control `ū` becomes joint torque (eqs 28–30).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Decoupling {
+    /// `τ = M(θ̂) α3 ū + C(θ̂, θ̂̇) θ̂̇ + g(θ̂)` from the URDF: ψ is then M⁻¹τ_ext plus model
+    /// error, so `τ̂_ext = M ψ̂` holds during motion too (beyond the paper).
+    Model,
+    /// The paper's `u = A α3 ū`, f = 0, with A the configuration-independent part of M: ψ also
+    /// carries gravity, Coriolis and coupling (eq 8).
+    Paper,
+}
+
+impl Decoupling {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Decoupling::Model => "model",
+            Decoupling::Paper => "paper",
+        }
+    }
+}
+
+impl std::str::FromStr for Decoupling {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "model" => Ok(Decoupling::Model),
+            "paper" => Ok(Decoupling::Paper),
+            _ => Err(format!("unknown decoupling '{s}' (expected model or paper)")),
+        }
+    }
+}
+
+/// Controller parameters (the `control:` section of the parameter files). A missing key takes
+/// its [`Default`]; an unknown key is an error.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlParams {
+    pub decoupling: Decoupling,
+    pub estimator: EstimatorKind,
+    /// Design of every joint (eq 27): λd, ε0, ε and optional gain overrides.
+    pub design: JointDesign,
+    /// Per-joint replacements of `design`, by joint name.
+    #[serde(default)]
+    pub joint_design: BTreeMap<String, JointDesign>,
+    /// Damping μ of the least-squares wrench `F̂ = J (JᵀJ + μ²)⁻¹ τ̂` (SI units of J).
+    pub wrench_damping: f64,
+    /// Bandwidth K_O of the momentum observer (1/s).
+    pub momentum_gain: f64,
+    /// A measurement step longer than this (s), zero or negative re-initialises the observers.
+    pub max_dt_s: f64,
+    /// After a (re)start the estimate is marked invalid for this long (s).
+    pub warmup_s: f64,
+    /// Reference of every joint, by joint name.
+    pub reference: BTreeMap<String, JointReference>,
+}
+
+impl Default for ControlParams {
+    /// The design of `params/control.yaml`, without a reference (which is per scenario).
+    fn default() -> Self {
+        ControlParams {
+            decoupling: Decoupling::Model,
+            estimator: EstimatorKind::Spo,
+            design: JointDesign {
+                lambda_d: 150.0,
+                eps0: 0.01,
+                eps: 1.0,
+                k1: None,
+                k2: None,
+                alpha3: None,
+                c: None,
+                k_switch: None,
+                alpha1: 0.0,
+                alpha2: 0.0,
+            },
+            joint_design: BTreeMap::new(),
+            wrench_damping: 1e-3,
+            momentum_gain: 50.0,
+            max_dt_s: 0.05,
+            warmup_s: 0.1,
+            reference: BTreeMap::new(),
+        }
+    }
+}
+
+impl Validate for ControlParams {
+    /// The checks that need no model (names are checked by [`ControlParams::validate`]).
+    fn validate_at(&self, prefix: &str) -> Result<(), ParamError> {
+        let check_design = |key: &str, d: &JointDesign| -> Result<(), ParamError> {
+            check_range(&format!("{key}.lambda_d"), d.lambda_d, 1e-3, 1e5)?;
+            check_positive(&format!("{key}.eps0"), d.eps0)?;
+            check_positive(&format!("{key}.eps"), d.eps)?;
+            for (name, v) in [
+                ("k1", d.k1),
+                ("k2", d.k2),
+                ("alpha3", d.alpha3),
+                ("c", d.c),
+                ("k_switch", d.k_switch),
+            ] {
+                if let Some(v) = v {
+                    check_positive(&format!("{key}.{name}"), v)?;
+                }
+            }
+            check_range(&format!("{key}.alpha1"), d.alpha1, 0.0, 1e9)?;
+            check_range(&format!("{key}.alpha2"), d.alpha2, 0.0, 1e12)?;
+            Ok(())
+        };
+        check_design(&format!("{prefix}.design"), &self.design)?;
+        for (name, d) in &self.joint_design {
+            check_design(&format!("{prefix}.joint_design.{name}"), d)?;
+        }
+        check_range(&format!("{prefix}.wrench_damping"), self.wrench_damping, 0.0, 1e3)?;
+        check_positive(&format!("{prefix}.momentum_gain"), self.momentum_gain)?;
+        check_range(&format!("{prefix}.max_dt_s"), self.max_dt_s, 1e-6, 10.0)?;
+        check_range(&format!("{prefix}.warmup_s"), self.warmup_s, 0.0, 100.0)?;
+        for (name, r) in &self.reference {
+            r.validate(&format!("{prefix}.reference.{name}"))?;
+        }
+        Ok(())
+    }
+}
+
+impl ControlParams {
+    /// All checks, including that joint names match the model and every joint has a reference.
+    pub fn validate(&self, model: &Model) -> Result<(), ParamError> {
+        self.validate_at("control")?;
+        let names = model.joint_names();
+        for (name, _) in &self.joint_design {
+            if !names.contains(name) {
+                return Err(ParamError::new(
+                    format!("control.joint_design.{name}"),
+                    "is not a joint of the model",
+                ));
+            }
+        }
+        for (name, _) in &self.reference {
+            if !names.contains(name) {
+                return Err(ParamError::new(
+                    format!("control.reference.{name}"),
+                    "is not a joint of the model",
+                ));
+            }
+        }
+        if let Some(missing) = names.iter().find(|n| !self.reference.contains_key(*n)) {
+            return Err(ParamError::new(
+                format!("control.reference.{missing}"),
+                "missing: every joint needs a reference",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The design of a joint (override or default).
+    pub fn design_of(&self, joint: &str) -> &JointDesign {
+        self.joint_design.get(joint).unwrap_or(&self.design)
+    }
+}
+
+/// Why a measurement was refused; the controller's state is untouched.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    #[error("expected {expected} joint positions, got {got}")]
+    Length { expected: usize, got: usize },
+    #[error("position of joint '{joint}' is not finite ({value})")]
+    NonFinite { joint: String, value: f64 },
+    #[error("time stamp {0} is not finite")]
+    Time(f64),
+}
+
+/// Everything one cycle produces, all joints in model order, per arm for wrenches.
+#[derive(Clone, Debug, Default)]
+pub struct ControlOutput {
+    /// Time of the measurement (s, the caller's clock).
+    pub t: f64,
+    /// Joint torques to apply (N·m or N), clamped at the URDF effort limits.
+    pub effort: Vec<f64>,
+    pub q_des: Vec<f64>,
+    pub qd_des: Vec<f64>,
+    pub q_hat: Vec<f64>,
+    pub qd_hat: Vec<f64>,
+    /// Perturbation estimate ψ̂ per joint (rad/s²).
+    pub psi_hat: Vec<f64>,
+    /// Estimated external joint torque τ̂_ext.
+    pub tau_ext: Vec<f64>,
+    /// Estimated wrench of the environment on each end effector, in the end-effector frame.
+    pub wrench: Vec<Wrench>,
+    /// False while the observers converge after a (re)start.
+    pub estimate_valid: bool,
+    /// True on the cycle that (re)initialised the observers.
+    pub reinitialised: bool,
+}
+
+struct ArmState {
+    offset: usize,
+    data: ChainData,
+    /// The paper's constant inertia A (only used with `paper` decoupling).
+    a_nominal: DMatrix<f64>,
+    inertia: DMatrix<f64>,
+    bias: DVector<f64>,
+    scratch: DMatrix<f64>,
+    estimator: Box<dyn TorqueEstimator>,
+    wrench: wrench::WrenchSolver,
+}
+
+/// The SMCSPO controller of all arms.
+pub struct Controller {
+    model: Model,
+    params: ControlParams,
+    gains: Vec<Gains>,
+    refs: Vec<JointReference>,
+    obs: Vec<SpoState>,
+    u_bar: Vec<f64>,
+    limits: Vec<f64>,
+    arms: Vec<ArmState>,
+    t_prev: Option<f64>,
+    t_origin: f64,
+    t_valid_from: f64,
+    max_substep: f64,
+    out: ControlOutput,
+}
+
+impl Controller {
+    pub fn new(model: Model, params: ControlParams) -> Result<Controller, ParamError> {
+        params.validate(&model)?;
+        if let Some(c) = model.chains.iter().find(|c| c.nv() > MAX_JOINTS_PER_ARM) {
+            return Err(ParamError::new(
+                format!("model.arms.{}", c.name),
+                format!("has {} joints; at most {MAX_JOINTS_PER_ARM} are supported", c.nv()),
+            ));
+        }
+        let names = model.joint_names();
+        let n = names.len();
+        let refs = names.iter().map(|j| params.reference[j].clone()).collect();
+        let mut arms = Vec::with_capacity(model.chains.len());
+        let mut offset = 0;
+        for chain in &model.chains {
+            let k = chain.nv();
+            let estimator: Box<dyn TorqueEstimator> = match params.estimator {
+                EstimatorKind::Spo => Box::new(SpoEstimator),
+                EstimatorKind::Momentum => Box::new(MomentumObserver::new(chain, params.momentum_gain)),
+            };
+            arms.push(ArmState {
+                offset,
+                data: ChainData::new(chain),
+                a_nominal: nominal_inertia(chain),
+                inertia: DMatrix::zeros(k, k),
+                bias: DVector::zeros(k),
+                scratch: DMatrix::zeros(k, k),
+                estimator,
+                wrench: wrench::WrenchSolver::new(k),
+            });
+            offset += k;
+        }
+        let limits = model
+            .chains
+            .iter()
+            .flat_map(|c| c.joints.iter().map(|j| j.limits.effort))
+            .collect();
+        let mut c = Controller {
+            gains: Vec::new(),
+            refs,
+            obs: vec![SpoState::default(); n],
+            u_bar: vec![0.0; n],
+            limits,
+            arms,
+            t_prev: None,
+            t_origin: 0.0,
+            t_valid_from: 0.0,
+            max_substep: 1.0,
+            out: ControlOutput {
+                effort: vec![0.0; n],
+                q_des: vec![0.0; n],
+                qd_des: vec![0.0; n],
+                q_hat: vec![0.0; n],
+                qd_hat: vec![0.0; n],
+                psi_hat: vec![0.0; n],
+                tau_ext: vec![0.0; n],
+                wrench: vec![Wrench::default(); model.chains.len()],
+                ..Default::default()
+            },
+            model,
+            params,
+        };
+        c.apply_design();
+        Ok(c)
+    }
+
+    /// Re-derive every gain from the design (eq 27); keeps the observer states.
+    fn apply_design(&mut self) {
+        let names = self.model.joint_names();
+        self.gains = names
+            .iter()
+            .map(|j| Gains::from_design(self.params.design_of(j)))
+            .collect();
+        let fastest = self
+            .gains
+            .iter()
+            .map(|g| g.observer_polynomial()[0])
+            .fold(1.0, f64::max);
+        // RK4 is accurate well inside |h λ| ≈ 1 for the fastest observer mode.
+        self.max_substep = 0.5 / fastest;
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn params(&self) -> &ControlParams {
+        &self.params
+    }
+
+    pub fn gains(&self) -> &[Gains] {
+        &self.gains
+    }
+
+    pub fn output(&self) -> &ControlOutput {
+        &self.out
+    }
+
+    /// Replace the design of one joint (or of all, with `joint = None`) while running: the
+    /// gains are re-derived by the design rule, the observer states are kept.
+    pub fn set_design(&mut self, joint: Option<&str>, design: JointDesign) -> Result<(), ParamError> {
+        let mut p = self.params.clone();
+        match joint {
+            None => {
+                p.design = design;
+                p.joint_design.clear();
+            }
+            Some(j) => {
+                p.joint_design.insert(j.to_string(), design);
+            }
+        }
+        p.validate(&self.model)?;
+        self.params = p;
+        self.apply_design();
+        Ok(())
+    }
+
+    /// Switch estimator while running; the new one starts from the current estimate.
+    pub fn set_estimator(&mut self, kind: EstimatorKind) {
+        if kind == self.params.estimator {
+            return;
+        }
+        self.params.estimator = kind;
+        for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+            arm.estimator = match kind {
+                EstimatorKind::Spo => Box::new(SpoEstimator),
+                EstimatorKind::Momentum => Box::new(MomentumObserver::new(chain, self.params.momentum_gain)),
+            };
+            let start = &self.out.tau_ext[arm.offset..arm.offset + chain.nv()];
+            arm.estimator.reset(Some(start));
+        }
+    }
+
+    /// Forget the past: the next measurement re-initialises everything, the reference restarts.
+    pub fn reset(&mut self) {
+        self.t_prev = None;
+        self.u_bar.fill(0.0);
+        for o in &mut self.obs {
+            *o = SpoState::default();
+        }
+        for a in &mut self.arms {
+            a.estimator.reset(None);
+        }
+        self.out.tau_ext.fill(0.0);
+        self.out.psi_hat.fill(0.0);
+    }
+
+    /// Re-initialise the observers at the next measurement, keeping ψ̂ and the reference clock
+    /// (for stale data or a gap): no torque jump on resume.
+    pub fn restart_observers(&mut self) {
+        if self.t_prev.is_some() {
+            self.t_prev = Some(f64::NEG_INFINITY);
+        }
+    }
+
+    /// Time on the reference clock for a measurement at `t`.
+    pub fn reference_time(&self, t: f64) -> f64 {
+        t - self.t_origin
+    }
+
+    /// The desired state of every joint at reference time `tr`.
+    pub fn desired(&self, tr: f64, out: &mut [Desired]) {
+        for (o, r) in out.iter_mut().zip(&self.refs) {
+            *o = r.eval(tr);
+        }
+    }
+
+    /// One control cycle for the measured positions `q` (model joint order) at time `t`.
+    pub fn update(&mut self, t: f64, q: &[f64]) -> Result<&ControlOutput, ControlError> {
+        let n = self.obs.len();
+        if q.len() != n {
+            return Err(ControlError::Length {
+                expected: n,
+                got: q.len(),
+            });
+        }
+        if !t.is_finite() {
+            return Err(ControlError::Time(t));
+        }
+        if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+            return Err(ControlError::NonFinite {
+                joint: self.joint_name(i),
+                value: q[i],
+            });
+        }
+        let dt = self.t_prev.map_or(f64::NAN, |tp| t - tp);
+        let reinit = !(dt > 0.0 && dt <= self.params.max_dt_s);
+        if reinit {
+            if self.t_prev.is_none() {
+                self.t_origin = t;
+            }
+            for j in 0..n {
+                let psi0 = self.obs[j].psi(&self.gains[j]);
+                let psi0 = if psi0.is_finite() { psi0 } else { 0.0 };
+                self.obs[j] = SpoState::at(q[j], psi0, &self.gains[j]);
+            }
+            self.t_valid_from = t + self.params.warmup_s;
+        } else {
+            for j in 0..n {
+                self.obs[j].advance(q[j], self.u_bar[j], &self.gains[j], dt, self.max_substep);
+            }
+        }
+        self.t_prev = Some(t);
+        let tr = t - self.t_origin;
+        let est_dt = if reinit { 0.0 } else { dt };
+
+        let out = &mut self.out;
+        out.t = t;
+        out.reinitialised = reinit;
+        for (a, (arm, chain)) in self.arms.iter_mut().zip(&self.model.chains).enumerate() {
+            let k = chain.nv();
+            let o = arm.offset;
+            let mut alpha_u = [0.0; MAX_JOINTS_PER_ARM];
+            for i in 0..k {
+                let j = o + i;
+                let g = &self.gains[j];
+                let x = &self.obs[j];
+                let d = self.refs[j].eval(tr);
+                self.u_bar[j] = spo::control_law(x, q[j], &d, g);
+                alpha_u[i] = g.alpha3 * self.u_bar[j];
+                out.q_des[j] = d.q;
+                out.qd_des[j] = d.qd;
+                out.q_hat[j] = x.x1;
+                out.qd_hat[j] = x.x2;
+                out.psi_hat[j] = x.psi(g);
+            }
+            let qh = &out.q_hat[o..o + k];
+            let vh = &out.qd_hat[o..o + k];
+            match self.params.decoupling {
+                Decoupling::Model => {
+                    arm.inertia.copy_from(model::crba(chain, &mut arm.data, qh));
+                    arm.bias.copy_from(model::bias(chain, &mut arm.data, qh, vh));
+                }
+                Decoupling::Paper => {
+                    arm.inertia.copy_from(&arm.a_nominal);
+                    arm.bias.fill(0.0);
+                }
+            }
+            // τ = B α3 ū + h, clamped at the effort limits.
+            let mut clamped = false;
+            for i in 0..k {
+                let mut tau = arm.bias[i];
+                for c in 0..k {
+                    tau += arm.inertia[(i, c)] * alpha_u[c];
+                }
+                let lim = self.limits[o + i];
+                let tau_c = if tau.is_finite() { tau.clamp(-lim, lim) } else { 0.0 };
+                clamped |= tau_c != tau;
+                out.effort[o + i] = tau_c;
+            }
+            if clamped {
+                // The observer must see the torque actually applied: α3 ū = B⁻¹ (τ − h).
+                let mut rhs = [0.0; MAX_JOINTS_PER_ARM];
+                for i in 0..k {
+                    rhs[i] = out.effort[o + i] - arm.bias[i];
+                }
+                arm.scratch.copy_from(&arm.inertia);
+                if linalg::cholesky_solve_in_place(&mut arm.scratch, &mut rhs[..k]) {
+                    for i in 0..k {
+                        self.u_bar[o + i] = rhs[i] / self.gains[o + i].alpha3;
+                    }
+                }
+            }
+            let input = EstimatorInput {
+                chain,
+                dt: est_dt,
+                q: qh,
+                qd: vh,
+                tau_command: &out.effort[o..o + k],
+                psi: &out.psi_hat[o..o + k],
+                inertia: &arm.inertia,
+                bias: &arm.bias,
+            };
+            arm.estimator.update(&input, &mut out.tau_ext[o..o + k]);
+            model::jacobian(chain, &mut arm.data, qh);
+            let rot = arm.data.o_m_tip.rot;
+            out.wrench[a] = arm.wrench.solve(
+                &arm.data.jac,
+                &rot,
+                &out.tau_ext[o..o + k],
+                self.params.wrench_damping,
+            );
+        }
+        out.estimate_valid = t >= self.t_valid_from;
+        Ok(&self.out)
+    }
+
+    fn joint_name(&self, i: usize) -> String {
+        self.model
+            .chains
+            .iter()
+            .flat_map(|c| c.joints.iter())
+            .nth(i)
+            .map_or_else(|| format!("#{i}"), |j| j.name.clone())
+    }
+}
+
+/// The configuration-independent part of M (the paper's A, eq 9): the mean of M over the
+/// revolute joints after the first, on a uniform 4-point grid per joint, which is exact for
+/// the products of cosines of joint-angle sums that M of a revolute chain contains. Prismatic
+/// joints are held at 0. The first joint never enters M of a serial chain.
+pub fn nominal_inertia(chain: &model::Chain) -> DMatrix<f64> {
+    let n = chain.nv();
+    let revolute: Vec<usize> = (1..n)
+        .filter(|&i| chain.joints[i].kind == model::JointKind::Revolute)
+        .take(8)
+        .collect();
+    let mut data = ChainData::new(chain);
+    let mut sum = DMatrix::zeros(n, n);
+    let points = 4usize.pow(revolute.len() as u32);
+    let mut q = vec![0.0; n];
+    for idx in 0..points {
+        let mut rest = idx;
+        for &j in &revolute {
+            q[j] = (rest % 4) as f64 * std::f64::consts::FRAC_PI_2;
+            rest /= 4;
+        }
+        sum += model::crba(chain, &mut data, &q);
+    }
+    sum / points as f64
+}

@@ -1,0 +1,282 @@
+//! Per-joint sliding perturbation observer (SPO) and sliding mode control law (SMC), with the
+//! design rule of eqs (26)–(27). Each joint is treated as the decoupled double integrator
+//! `θ̈ = α3 ū + ψ` (eq 30), `ψ` lumping everything the decoupling did not cancel.
+
+use serde::Deserialize;
+
+/// Boundary-layer saturation, eq (18): `x` inside `|x| ≤ 1`, `sign(x)` outside.
+#[inline]
+pub fn sat(x: f64) -> f64 {
+    x.clamp(-1.0, 1.0)
+}
+
+/// Design inputs of one joint: the observer bandwidth `λd` and the two boundary layers.
+/// Any gain may be overridden; the rest follow the design rule.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JointDesign {
+    /// Observer bandwidth λd (rad/s): the triple pole of the observer's error polynomial.
+    pub lambda_d: f64,
+    /// Observer boundary layer ε0 on the estimation error θ̃1 (rad).
+    pub eps0: f64,
+    /// Controller boundary layer ε on the sliding variable ŝ (rad/s).
+    pub eps: f64,
+    #[serde(default)]
+    pub k1: Option<f64>,
+    #[serde(default)]
+    pub k2: Option<f64>,
+    #[serde(default)]
+    pub alpha3: Option<f64>,
+    /// Sliding-surface slope c (1/s); the rule gives c = λd.
+    #[serde(default)]
+    pub c: Option<f64>,
+    /// Switching gain K (rad/s²); the rule gives K = λd ε.
+    #[serde(default)]
+    pub k_switch: Option<f64>,
+    /// Optional linear observer terms of eq (32) (default 0).
+    #[serde(default)]
+    pub alpha1: f64,
+    #[serde(default)]
+    pub alpha2: f64,
+}
+
+/// All gains of one joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    pub k1: f64,
+    pub k2: f64,
+    pub eps0: f64,
+    pub alpha1: f64,
+    pub alpha2: f64,
+    pub alpha3: f64,
+    pub c: f64,
+    pub k_switch: f64,
+    pub eps: f64,
+}
+
+impl Gains {
+    /// Eq (27): the observer polynomial `λ³ + (k1/ε0)λ² + (k2/ε0)λ + α3²(k2/ε0)` has a triple
+    /// root at `−λd` when `k1/ε0 = 3λd`, `k2/ε0 = 3λd²`, `α3 = √(λd/3)`; the sliding surface
+    /// takes `c = K/ε = λd`.
+    pub fn from_design(d: &JointDesign) -> Gains {
+        let l = d.lambda_d;
+        Gains {
+            k1: d.k1.unwrap_or(3.0 * l * d.eps0),
+            k2: d.k2.unwrap_or(3.0 * l * l * d.eps0),
+            eps0: d.eps0,
+            alpha1: d.alpha1,
+            alpha2: d.alpha2,
+            alpha3: d.alpha3.unwrap_or((l / 3.0).sqrt()),
+            c: d.c.unwrap_or(l),
+            k_switch: d.k_switch.unwrap_or(l * d.eps),
+            eps: d.eps,
+        }
+    }
+
+    /// Coefficients `[a2, a1, a0]` of the observer's linear error polynomial
+    /// `λ³ + a2 λ² + a1 λ + a0` inside the boundary layer (eq 26).
+    pub fn observer_polynomial(&self) -> [f64; 3] {
+        let l1 = self.k1 / self.eps0 + self.alpha1;
+        let l2 = self.k2 / self.eps0 + self.alpha2;
+        [l1, l2, self.alpha3 * self.alpha3 * l2]
+    }
+}
+
+/// Observer state of one joint: `θ̂1` (position), `θ̂2` (velocity), `θ̂3` (eq 21's auxiliary
+/// state, `θ3 = α3 θ2 − ψ/α3`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpoState {
+    pub x1: f64,
+    pub x2: f64,
+    pub x3: f64,
+}
+
+impl SpoState {
+    /// Start at the measured position, at rest, with the perturbation estimate `psi0`
+    /// (`θ̂3 = α3 θ̂2 − ψ̂/α3`, so that eq (22) returns `psi0`).
+    pub fn at(theta: f64, psi0: f64, g: &Gains) -> SpoState {
+        SpoState {
+            x1: theta,
+            x2: 0.0,
+            x3: -psi0 / g.alpha3,
+        }
+    }
+
+    /// Eq (22): `ψ̂ = α3 (α3 θ̂2 − θ̂3)`.
+    #[inline]
+    pub fn psi(&self, g: &Gains) -> f64 {
+        g.alpha3 * (g.alpha3 * self.x2 - self.x3)
+    }
+
+    /// Time derivative, eqs (19)–(21) with (32)'s linear terms, for measured `theta` and
+    /// control `u_bar`:
+    /// `θ̂̇1 = θ̂2 − k1 sat(θ̃1/ε0) − α1 θ̃1`,
+    /// `θ̂̇2 = α3 ū − k2 sat(θ̃1/ε0) − α2 θ̃1 + ψ̂`,
+    /// `θ̂̇3 = α3² (ū − θ̂3 + α3 θ̂2)`.
+    #[inline]
+    fn derivative(&self, theta: f64, u_bar: f64, g: &Gains) -> SpoState {
+        let e = self.x1 - theta;
+        let s = sat(e / g.eps0);
+        let a3 = g.alpha3;
+        SpoState {
+            x1: self.x2 - g.k1 * s - g.alpha1 * e,
+            x2: a3 * u_bar - g.k2 * s - g.alpha2 * e + self.psi(g),
+            x3: a3 * a3 * (u_bar - self.x3 + a3 * self.x2),
+        }
+    }
+
+    #[inline]
+    fn axpy(&self, h: f64, d: &SpoState) -> SpoState {
+        SpoState {
+            x1: self.x1 + h * d.x1,
+            x2: self.x2 + h * d.x2,
+            x3: self.x3 + h * d.x3,
+        }
+    }
+
+    /// Advance by `dt` with the measurement and the control held (zero-order hold), by RK4 in
+    /// sub-steps no longer than `max_substep`.
+    pub fn advance(&mut self, theta: f64, u_bar: f64, g: &Gains, dt: f64, max_substep: f64) {
+        let n = (dt / max_substep).ceil().clamp(1.0, 1000.0);
+        let h = dt / n;
+        for _ in 0..n as usize {
+            let k1 = self.derivative(theta, u_bar, g);
+            let k2 = self.axpy(h / 2.0, &k1).derivative(theta, u_bar, g);
+            let k3 = self.axpy(h / 2.0, &k2).derivative(theta, u_bar, g);
+            let k4 = self.axpy(h, &k3).derivative(theta, u_bar, g);
+            self.x1 += h / 6.0 * (k1.x1 + 2.0 * k2.x1 + 2.0 * k3.x1 + k4.x1);
+            self.x2 += h / 6.0 * (k1.x2 + 2.0 * k2.x2 + 2.0 * k3.x2 + k4.x2);
+            self.x3 += h / 6.0 * (k1.x3 + 2.0 * k2.x3 + 2.0 * k3.x3 + k4.x3);
+        }
+    }
+}
+
+/// Desired position, velocity and acceleration of a joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Desired {
+    pub q: f64,
+    pub qd: f64,
+    pub qdd: f64,
+}
+
+/// Estimated sliding variable, eq (15): `ŝ = θ̂2 − (k1/ε0) θ̃1 − θ̇d + c (θ̂1 − θd)`.
+#[inline]
+pub fn sliding_variable(x: &SpoState, theta: f64, d: &Desired, g: &Gains) -> f64 {
+    let e = x.x1 - theta;
+    x.x2 - g.k1 / g.eps0 * e - d.qd + g.c * (x.x1 - d.q)
+}
+
+/// The SMC law, eq (23) without the unmeasurable θ̃2 term (PAPER_NOTES): imposing
+/// `ŝ̇ = −K sat(ŝ/ε)` on eq (16) gives
+/// `ū = (1/α3) { −K sat(ŝ/ε) + [k2/ε0 + c k1/ε0 − (k1/ε0)²] θ̃1 + θ̈d − c (θ̂2 − θ̇d) − ψ̂ }`.
+#[inline]
+pub fn control_law(x: &SpoState, theta: f64, d: &Desired, g: &Gains) -> f64 {
+    let e = x.x1 - theta;
+    let l1 = g.k1 / g.eps0;
+    let l2 = g.k2 / g.eps0;
+    let s = sliding_variable(x, theta, d, g);
+    (-g.k_switch * sat(s / g.eps) + (l2 + g.c * l1 - l1 * l1) * e + d.qdd - g.c * (x.x2 - d.qd)
+        - x.psi(g))
+        / g.alpha3
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design(l: f64) -> JointDesign {
+        JointDesign {
+            lambda_d: l,
+            eps0: 0.01,
+            eps: 0.5,
+            k1: None,
+            k2: None,
+            alpha3: None,
+            c: None,
+            k_switch: None,
+            alpha1: 0.0,
+            alpha2: 0.0,
+        }
+    }
+
+    #[test]
+    fn design_rule_gives_a_triple_pole() {
+        for l in [10.0, 80.0, 150.0] {
+            let g = Gains::from_design(&design(l));
+            let [a2, a1, a0] = g.observer_polynomial();
+            // (λ + λd)³ = λ³ + 3λd λ² + 3λd² λ + λd³
+            assert!((a2 - 3.0 * l).abs() < 1e-9 * l);
+            assert!((a1 - 3.0 * l * l).abs() < 1e-9 * l * l);
+            assert!((a0 - l * l * l).abs() < 1e-9 * l * l * l);
+            assert_eq!(g.c, l);
+            assert!((g.k_switch / g.eps - l).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn overrides_win() {
+        let mut d = design(100.0);
+        d.k1 = Some(1.0);
+        d.c = Some(7.0);
+        let g = Gains::from_design(&d);
+        assert_eq!(g.k1, 1.0);
+        assert_eq!(g.c, 7.0);
+        assert_eq!(g.k2, 3.0 * 100.0 * 100.0 * 0.01);
+    }
+
+    /// A known double integrator `θ̈ = α3 ū + ψ` with a known constant disturbance ψ and a
+    /// known input: the observer, fed the position alone, recovers velocity and ψ.
+    #[test]
+    fn observer_converges_on_double_integrator() {
+        let g = Gains::from_design(&design(60.0));
+        let psi_true = -3.0;
+        let (mut th, mut om) = (0.2, 0.0);
+        let mut x = SpoState::at(th, 0.0, &g);
+        let dt = 1e-4;
+        for k in 0..20_000 {
+            let t = k as f64 * dt;
+            let u = (2.0 * t).sin();
+            // exact integration of the plant over dt with u, ψ constant
+            let acc = g.alpha3 * u + psi_true;
+            th += om * dt + 0.5 * acc * dt * dt;
+            om += acc * dt;
+            x.advance(th, u, &g, dt, 1e-3);
+        }
+        assert!((x.x1 - th).abs() < 1e-6, "{} vs {th}", x.x1);
+        assert!((x.x2 - om).abs() < 1e-3, "{} vs {om}", x.x2);
+        assert!((x.psi(&g) - psi_true).abs() < 1e-2, "{}", x.psi(&g));
+    }
+
+    /// The closed loop of SMC + SPO on the double integrator tracks a moving reference despite
+    /// an unknown disturbance.
+    #[test]
+    fn smc_tracks_with_disturbance() {
+        let g = Gains::from_design(&design(100.0));
+        let (mut th, mut om) = (0.0, 0.0);
+        let mut x = SpoState::at(th, 0.0, &g);
+        let dt = 1e-3;
+        let mut u = 0.0;
+        let mut worst: f64 = 0.0;
+        for k in 1..5000 {
+            let t = k as f64 * dt;
+            let psi_true = if t > 2.0 { 20.0 } else { 0.0 } + 5.0 * (t).cos();
+            // plant, fine steps
+            for _ in 0..10 {
+                let acc = g.alpha3 * u + psi_true;
+                th += om * dt / 10.0 + 0.5 * acc * (dt / 10.0).powi(2);
+                om += acc * dt / 10.0;
+            }
+            x.advance(th, u, &g, dt, 1e-3);
+            let d = Desired {
+                q: 0.5 * (1.0 - (-t).exp()),
+                qd: 0.5 * (-t).exp(),
+                qdd: -0.5 * (-t).exp(),
+            };
+            u = control_law(&x, th, &d, &g);
+            if t > 1.0 {
+                worst = worst.max((th - d.q).abs());
+            }
+        }
+        assert!(worst < 5e-3, "max tracking error {worst}");
+    }
+}
