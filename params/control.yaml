@@ -7,10 +7,12 @@ control:
   # spo: τ̂_ext = M ψ̂ (the paper's method); momentum: De Luca's generalized momentum observer
   estimator: spo
   design:
-    # Observer bandwidth λd (rad/s): triple pole at −λd, so ψ̂ lags ψ by about 3/λd = 20 ms.
-    lambda_d: 150.0
+    # Observer bandwidth λd (rad/s): triple pole at −λd, so ψ̂ lags ψ by about 3/λd = 25 ms
+    # (target ≤ 30 ms); higher λd shortens the lag but amplifies measurement noise as λd².
+    lambda_d: 120.0
     # Observer boundary layer ε0 (rad): 7x the position noise (±0.08° = ±0.0014 rad), so the
-    # observer stays linear under noise and impacts.
+    # observer stays linear under noise and impacts; and k2 = 3 λd² ε0 = 432 rad/s² must exceed
+    # the largest perturbation |ψ| (the sliding condition): 2 N at the tip gives up to ~250.
     eps0: 0.01
     # Controller boundary layer ε on ŝ (rad/s); K = λd ε.
     eps: 1.0
@@ -18,8 +20,8 @@ control:
   joint_design: {}
   # Damping μ of F̂ = J (JᵀJ + μ²I)⁻¹ τ̂ (m): small against the arm's 0.6 m reach.
   wrench_damping: 0.001
-  # Bandwidth K_O of the momentum observer (1/s): the same first-order lag as the SPO's ψ̂.
-  momentum_gain: 50.0
+  # Bandwidth K_O of the momentum observer (1/s): α3² = λd/3, the SPO's own ψ̂ lag.
+  momentum_gain: 40.0
   # A measurement gap longer than this (s) re-initialises the observers from the measurement.
   max_dt_s: 0.05
   # The estimate is marked invalid for this long (s) after a (re)start.

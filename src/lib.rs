@@ -5,4 +5,10 @@
 //! estimators), [`sim`] (the dual-arm world), [`params`] (YAML), [`offline`] (scenarios, metrics,
 //! plots, benchmarks in one process) and [`ros`] (the thin ROS 2 adapters). Only `ros` knows ROS.
 
+pub mod control;
 pub mod model;
+pub mod params;
+pub mod ros;
+pub mod scenario;
+pub mod offline;
+pub mod sim;

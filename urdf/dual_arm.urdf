@@ -33,7 +33,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="blue"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>
@@ -51,7 +51,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="blue"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>
@@ -69,7 +69,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="blue"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>
@@ -105,7 +105,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="orange"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>
@@ -123,7 +123,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="orange"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>
@@ -141,7 +141,7 @@
       <mass value="0.343085"/>
       <!-- uniform rod of length 0.2 m: I = m l^2/12 about the centre on the two transverse axes,
            a thin 1 cm radius along the rod so that the tensor is positive-definite -->
-      <inertia ixx="1.715425000e-05" ixy="0" ixz="0" iyy="1.143616667e-03" iyz="0" izz="1.143616667e-03"/>
+      <inertia ixx="1.715425e-05" ixy="0" ixz="0" iyy="0.0011436166666666668" iyz="0" izz="0.0011436166666666668"/>
     </inertial>
     <visual><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry><material name="orange"/></visual>
     <collision><origin xyz="0.1 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.2"/></geometry></collision>

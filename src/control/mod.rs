@@ -85,7 +85,7 @@ impl Default for ControlParams {
             decoupling: Decoupling::Model,
             estimator: EstimatorKind::Spo,
             design: JointDesign {
-                lambda_d: 150.0,
+                lambda_d: 120.0,
                 eps0: 0.01,
                 eps: 1.0,
                 k1: None,
@@ -98,7 +98,7 @@ impl Default for ControlParams {
             },
             joint_design: BTreeMap::new(),
             wrench_damping: 1e-3,
-            momentum_gain: 50.0,
+            momentum_gain: 40.0,
             max_dt_s: 0.05,
             warmup_s: 0.1,
             reference: BTreeMap::new(),
@@ -232,6 +232,8 @@ pub struct Controller {
     gains: Vec<Gains>,
     refs: Vec<JointReference>,
     obs: Vec<SpoState>,
+    /// The previous measurement, for the observer's first-order hold.
+    q_prev: Vec<f64>,
     u_bar: Vec<f64>,
     limits: Vec<f64>,
     arms: Vec<ArmState>,
@@ -239,6 +241,7 @@ pub struct Controller {
     t_origin: f64,
     t_valid_from: f64,
     max_substep: f64,
+    faults: u64,
     out: ControlOutput,
 }
 
@@ -283,6 +286,7 @@ impl Controller {
             gains: Vec::new(),
             refs,
             obs: vec![SpoState::default(); n],
+            q_prev: vec![0.0; n],
             u_bar: vec![0.0; n],
             limits,
             arms,
@@ -290,6 +294,7 @@ impl Controller {
             t_origin: 0.0,
             t_valid_from: 0.0,
             max_substep: 1.0,
+            faults: 0,
             out: ControlOutput {
                 effort: vec![0.0; n],
                 q_des: vec![0.0; n],
@@ -334,6 +339,11 @@ impl Controller {
 
     pub fn gains(&self) -> &[Gains] {
         &self.gains
+    }
+
+    /// How many times a diverged observer was restarted.
+    pub fn faults(&self) -> u64 {
+        self.faults
     }
 
     pub fn output(&self) -> &ControlOutput {
@@ -441,10 +451,20 @@ impl Controller {
             self.t_valid_from = t + self.params.warmup_s;
         } else {
             for j in 0..n {
-                self.obs[j].advance(q[j], self.u_bar[j], &self.gains[j], dt, self.max_substep);
+                self.obs[j].advance(self.q_prev[j], q[j], self.u_bar[j], &self.gains[j], dt, self.max_substep);
+            }
+            // A diverged observer (gains far from the design rule, a wild input) starts over
+            // from the measurement rather than ever putting a NaN on the output.
+            if self.obs.iter().any(|o| !o.is_sane()) {
+                for j in 0..n {
+                    self.obs[j] = SpoState::at(q[j], 0.0, &self.gains[j]);
+                }
+                self.t_valid_from = t + self.params.warmup_s;
+                self.faults += 1;
             }
         }
         self.t_prev = Some(t);
+        self.q_prev.copy_from_slice(q);
         let tr = t - self.t_origin;
         let est_dt = if reinit { 0.0 } else { dt };
 
@@ -516,6 +536,11 @@ impl Controller {
                 bias: &arm.bias,
             };
             arm.estimator.update(&input, &mut out.tau_ext[o..o + k]);
+            if out.tau_ext[o..o + k].iter().any(|x| !x.is_finite()) {
+                out.tau_ext[o..o + k].fill(0.0);
+                arm.estimator.reset(None);
+                self.t_valid_from = t + self.params.warmup_s;
+            }
             model::jacobian(chain, &mut arm.data, qh);
             let rot = arm.data.o_m_tip.rot;
             out.wrench[a] = arm.wrench.solve(

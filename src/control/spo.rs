@@ -102,6 +102,11 @@ impl SpoState {
         }
     }
 
+    /// Finite and within physical bounds (|θ̂| < 1e6 rad, |θ̂̇| < 1e6 rad/s, |ψ̂| < 1e9 rad/s²).
+    pub fn is_sane(&self) -> bool {
+        self.x1.abs() < 1e6 && self.x2.abs() < 1e6 && self.x3.abs() < 1e9
+    }
+
     /// Eq (22): `ψ̂ = α3 (α3 θ̂2 − θ̂3)`.
     #[inline]
     pub fn psi(&self, g: &Gains) -> f64 {
@@ -134,16 +139,21 @@ impl SpoState {
         }
     }
 
-    /// Advance by `dt` with the measurement and the control held (zero-order hold), by RK4 in
-    /// sub-steps no longer than `max_substep`.
-    pub fn advance(&mut self, theta: f64, u_bar: f64, g: &Gains, dt: f64, max_substep: f64) {
+    /// Advance by `dt` from the previous measurement `theta_prev` to the new one `theta`, with
+    /// the measurement interpolated linearly over the interval (first-order hold: the samples
+    /// are of a continuous motion) and the control held (it was applied as a zero-order hold),
+    /// by RK4 in sub-steps no longer than `max_substep`.
+    pub fn advance(&mut self, theta_prev: f64, theta: f64, u_bar: f64, g: &Gains, dt: f64, max_substep: f64) {
         let n = (dt / max_substep).ceil().clamp(1.0, 1000.0);
         let h = dt / n;
-        for _ in 0..n as usize {
-            let k1 = self.derivative(theta, u_bar, g);
-            let k2 = self.axpy(h / 2.0, &k1).derivative(theta, u_bar, g);
-            let k3 = self.axpy(h / 2.0, &k2).derivative(theta, u_bar, g);
-            let k4 = self.axpy(h, &k3).derivative(theta, u_bar, g);
+        let slope = (theta - theta_prev) / n;
+        for i in 0..n as usize {
+            let th0 = theta_prev + slope * i as f64;
+            let (th_mid, th1) = (th0 + 0.5 * slope, th0 + slope);
+            let k1 = self.derivative(th0, u_bar, g);
+            let k2 = self.axpy(h / 2.0, &k1).derivative(th_mid, u_bar, g);
+            let k3 = self.axpy(h / 2.0, &k2).derivative(th_mid, u_bar, g);
+            let k4 = self.axpy(h, &k3).derivative(th1, u_bar, g);
             self.x1 += h / 6.0 * (k1.x1 + 2.0 * k2.x1 + 2.0 * k3.x1 + k4.x1);
             self.x2 += h / 6.0 * (k1.x2 + 2.0 * k2.x2 + 2.0 * k3.x2 + k4.x2);
             self.x3 += h / 6.0 * (k1.x3 + 2.0 * k2.x3 + 2.0 * k3.x3 + k4.x3);
@@ -159,23 +169,33 @@ pub struct Desired {
     pub qdd: f64,
 }
 
-/// Estimated sliding variable, eq (15): `ŝ = θ̂2 − (k1/ε0) θ̃1 − θ̇d + c (θ̂1 − θd)`.
+/// Estimated sliding variable, eq (15), `ŝ = θ̂̇1 − θ̇d + c (θ̂1 − θd)` with the observer's
+/// `θ̂̇1 = θ̂2 − k1 sat(θ̃1/ε0)`: `ŝ = θ̂2 − k1 sat(θ̃1/ε0) − θ̇d + c (θ̂1 − θd)`. Inside the
+/// observer's boundary layer this is PAPER_NOTES' `θ̂2 − (k1/ε0) θ̃1 − θ̇d + c (θ̂1 − θd)`.
 #[inline]
 pub fn sliding_variable(x: &SpoState, theta: f64, d: &Desired, g: &Gains) -> f64 {
     let e = x.x1 - theta;
-    x.x2 - g.k1 / g.eps0 * e - d.qd + g.c * (x.x1 - d.q)
+    x.x2 - g.k1 * sat(e / g.eps0) - d.qd + g.c * (x.x1 - d.q)
 }
 
-/// The SMC law, eq (23) without the unmeasurable θ̃2 term (PAPER_NOTES): imposing
-/// `ŝ̇ = −K sat(ŝ/ε)` on eq (16) gives
-/// `ū = (1/α3) { −K sat(ŝ/ε) + [k2/ε0 + c k1/ε0 − (k1/ε0)²] θ̃1 + θ̈d − c (θ̂2 − θ̇d) − ψ̂ }`.
+/// The SMC law, eq (23) without the unmeasurable θ̃2 term (PAPER_NOTES). Imposing
+/// `ŝ̇ = −K sat(ŝ/ε)` on the ŝ above, with σ = sat(θ̃1/ε0) and σ' = 1 inside the observer's
+/// boundary layer (0 outside, where σ is constant), gives
+/// `α3 ū = −K sat(ŝ/ε) + (k2 + c k1 − σ' k1²/ε0) σ + θ̈d − c (θ̂2 − θ̇d) − ψ̂`.
+/// Inside the layer this is exactly PAPER_NOTES' law,
+/// `ū = (1/α3) { −K sat(ŝ/ε) + [k2/ε0 + c k1/ε0 − (k1/ε0)²] θ̃1 + θ̈d − c (θ̂2 − θ̇d) − ψ̂ }`;
+/// outside it the θ̃1 term stays bounded, consistent with the observer's saturated correction
+/// (the linear form would grow without bound there and destabilise the loop).
 #[inline]
 pub fn control_law(x: &SpoState, theta: f64, d: &Desired, g: &Gains) -> f64 {
     let e = x.x1 - theta;
-    let l1 = g.k1 / g.eps0;
-    let l2 = g.k2 / g.eps0;
+    let r = e / g.eps0;
+    let sigma = sat(r);
+    let inside = if r.abs() <= 1.0 { 1.0 } else { 0.0 };
     let s = sliding_variable(x, theta, d, g);
-    (-g.k_switch * sat(s / g.eps) + (l2 + g.c * l1 - l1 * l1) * e + d.qdd - g.c * (x.x2 - d.qd)
+    (-g.k_switch * sat(s / g.eps) + (g.k2 + g.c * g.k1 - inside * g.k1 * g.k1 / g.eps0) * sigma
+        + d.qdd
+        - g.c * (x.x2 - d.qd)
         - x.psi(g))
         / g.alpha3
 }
@@ -238,9 +258,10 @@ mod tests {
             let u = (2.0 * t).sin();
             // exact integration of the plant over dt with u, ψ constant
             let acc = g.alpha3 * u + psi_true;
+            let prev = th;
             th += om * dt + 0.5 * acc * dt * dt;
             om += acc * dt;
-            x.advance(th, u, &g, dt, 1e-3);
+            x.advance(prev, th, u, &g, dt, 1e-3);
         }
         assert!((x.x1 - th).abs() < 1e-6, "{} vs {th}", x.x1);
         assert!((x.x2 - om).abs() < 1e-3, "{} vs {om}", x.x2);
@@ -261,12 +282,13 @@ mod tests {
             let t = k as f64 * dt;
             let psi_true = if t > 2.0 { 20.0 } else { 0.0 } + 5.0 * (t).cos();
             // plant, fine steps
+            let prev = th;
             for _ in 0..10 {
                 let acc = g.alpha3 * u + psi_true;
                 th += om * dt / 10.0 + 0.5 * acc * (dt / 10.0).powi(2);
                 om += acc * dt / 10.0;
             }
-            x.advance(th, u, &g, dt, 1e-3);
+            x.advance(prev, th, u, &g, dt, 1e-3);
             let d = Desired {
                 q: 0.5 * (1.0 - (-t).exp()),
                 qd: 0.5 * (-t).exp(),
