@@ -18,7 +18,7 @@
   </link>
   <joint name="left_base_joint" type="fixed">
     <parent link="world"/><child link="left_base_link"/>
-    <origin xyz="-0.54 0 0.4" rpy="0 0 0"/>
+    <origin xyz="-0.4818 0 0.4" rpy="0 0 0"/>
   </joint>
   <joint name="left_joint_1" type="revolute">
     <parent link="left_base_link"/><child link="left_link_1"/>
@@ -90,7 +90,7 @@
   </link>
   <joint name="right_base_joint" type="fixed">
     <parent link="world"/><child link="right_base_link"/>
-    <origin xyz="0.54 0 0.4" rpy="0 0 3.141592653589793"/>
+    <origin xyz="0.4818 0 0.4" rpy="0 0 3.141592653589793"/>
   </joint>
   <joint name="right_joint_1" type="revolute">
     <parent link="right_base_link"/><child link="right_link_1"/>
