@@ -96,6 +96,27 @@ pub fn load_scenario(path: &Path) -> Result<ScenarioParams, ParamError> {
     params::load_section(path, "scenario")
 }
 
+/// The controller's parameters for `case`: the `control:` section of `control_file` with the
+/// reference of the case's scenario file, validated against `model`.
+pub fn control_params(
+    model: &Model,
+    control_file: &Path,
+    scenario: &ScenarioParams,
+) -> Result<ControlParams, String> {
+    let mut control: ControlParams =
+        params::load_section(control_file, "control").map_err(|e| e.to_string())?;
+    if !scenario.reference.is_empty() {
+        control.reference = scenario.reference.clone();
+    }
+    control.validate(model).map_err(|e| e.to_string())?;
+    Ok(control)
+}
+
+/// The simulator's parameters for `case`: the `sim:` section of `sim_file` with the case applied.
+pub fn sim_params(case: Case, sim_file: &Path) -> Result<SimParams, String> {
+    Ok(SimParams::load(sim_file).map_err(|e| e.to_string())?.with_case(case))
+}
+
 /// The package's defaults for `case`, with `overrides` (a [`ParamsFile`]) applied on top.
 pub fn setup(case: Case, urdf: &Path, overrides: Option<&Path>) -> Result<Setup, String> {
     let model = load_model(urdf, &DUAL_ARM)?;
@@ -117,22 +138,23 @@ pub fn setup(case: Case, urdf: &Path, overrides: Option<&Path>) -> Result<Setup,
         None => ParamsFile::default(),
     };
     let sim = match file.sim {
-        Some(s) => s,
-        None => SimParams::load(&default_sim_params()).map_err(|e| e.to_string())?,
-    }
-    .with_case(case);
-    let mut control = match file.control {
-        Some(c) => c,
-        None => params::load_section(&default_control_params(), "control").map_err(|e: ParamError| e.to_string())?,
+        Some(s) => s.with_case(case),
+        None => sim_params(case, &default_sim_params())?,
     };
     let scenario = match file.scenario {
         Some(s) => s,
         None => load_scenario(&scenario_file(case)).map_err(|e| e.to_string())?,
     };
-    if !scenario.reference.is_empty() {
-        control.reference = scenario.reference.clone();
-    }
-    control.validate(&model).map_err(|e| e.to_string())?;
+    let control = match file.control {
+        Some(mut c) => {
+            if !scenario.reference.is_empty() {
+                c.reference = scenario.reference.clone();
+            }
+            c.validate(&model).map_err(|e| e.to_string())?;
+            c
+        }
+        None => control_params(&model, &default_control_params(), &scenario)?,
+    };
     Ok(Setup {
         case,
         model,

@@ -407,6 +407,31 @@ impl Controller {
         }
     }
 
+    /// The command to hold while no valid measurement arrives: zero, or the model's gravity
+    /// torque at the last measured position (clamped at the limits), in model order.
+    pub fn safe_effort(&mut self, gravity: bool) -> &[f64] {
+        let out = &mut self.out;
+        out.effort.fill(0.0);
+        if gravity && self.t_prev.is_some() {
+            for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+                let o = arm.offset;
+                let k = chain.nv();
+                let g = model::gravity(chain, &mut arm.data, &self.q_prev[o..o + k]);
+                for i in 0..k {
+                    let lim = self.limits[o + i];
+                    out.effort[o + i] = if g[i].is_finite() { g[i].clamp(-lim, lim) } else { 0.0 };
+                }
+            }
+        }
+        out.estimate_valid = false;
+        &self.out.effort
+    }
+
+    /// Time of the last accepted measurement.
+    pub fn last_time(&self) -> Option<f64> {
+        self.t_prev.filter(|t| t.is_finite())
+    }
+
     /// Time on the reference clock for a measurement at `t`.
     pub fn reference_time(&self, t: f64) -> f64 {
         t - self.t_origin

@@ -117,10 +117,7 @@ pub struct RosArgs {
 }
 
 const FLAGS_WITH_VALUE_IGNORED: &[&str] = &["--log-config-file", "--log-file-name"];
-const FLAGS_IGNORED: &[&str] = &[
-    "--enable-external-lib-logs",
-    "--disable-external-lib-logs",
-];
+const FLAGS_IGNORED: &[&str] = &["--enable-external-lib-logs", "--disable-external-lib-logs"];
 
 impl RosArgs {
     /// Parse the process arguments (skipping argv\[0\]).
@@ -708,7 +705,17 @@ mod tests {
 
     #[test]
     fn program_args_are_left() {
-        let a = parse(&["x", "--ros-args", "-p", "a:=1", "--", "y", "--ros-args", "-r", "a:=b"]);
+        let a = parse(&[
+            "x",
+            "--ros-args",
+            "-p",
+            "a:=1",
+            "--",
+            "y",
+            "--ros-args",
+            "-r",
+            "a:=b",
+        ]);
         assert_eq!(a.program_args, vec!["x", "y"]);
         assert_eq!(a.params.len(), 1);
         assert_eq!(a.remaps.len(), 1);
@@ -772,7 +779,10 @@ mod tests {
             "x",
         ]);
         assert_eq!(a.log_level, Some(LevelFilter::Debug));
-        assert_eq!(a.logger_levels, vec![("rustdds".to_string(), LevelFilter::Warn)]);
+        assert_eq!(
+            a.logger_levels,
+            vec![("rustdds".to_string(), LevelFilter::Warn)]
+        );
         assert_eq!(a.enclave.as_deref(), Some("/f"));
         assert!(!a.rosout_logs);
     }
@@ -782,21 +792,34 @@ mod tests {
         let a = parse(&["--ros-args", "-r", "__node:=ctl", "-r", "__ns:=/robot1/"]);
         let r = a.resolver("controller", "/").unwrap();
         assert_eq!(r.fully_qualified_node_name(), "/robot1/ctl");
-        assert_eq!(r.ros_node_name().unwrap().fully_qualified_name(), "/robot1/ctl");
+        assert_eq!(
+            r.ros_node_name().unwrap().fully_qualified_name(),
+            "/robot1/ctl"
+        );
         // Node-specific rule for another node does not apply.
         let a = parse(&["--ros-args", "-r", "sim:__node:=x"]);
-        assert_eq!(a.resolver("controller", "/").unwrap().node_name(), "controller");
+        assert_eq!(
+            a.resolver("controller", "/").unwrap().node_name(),
+            "controller"
+        );
         let a = parse(&["--ros-args", "-r", "__ns:=relative"]);
         assert_eq!(a.resolver("n", "/").unwrap().namespace(), "/relative");
         let a = parse(&["--ros-args", "-r", "__node:=bad-name"]);
-        assert!(a.resolver("n", "/").unwrap_err().to_string().contains("bad-name"));
+        assert!(a
+            .resolver("n", "/")
+            .unwrap_err()
+            .to_string()
+            .contains("bad-name"));
     }
 
     #[test]
     fn topic_resolution_and_remaps() {
         let r = NameResolver::new("ctl", "/").unwrap();
         assert_eq!(r.resolve_topic("joint_states").unwrap(), "/joint_states");
-        assert_eq!(r.resolve_topic("left_arm/reaction_wrench").unwrap(), "/left_arm/reaction_wrench");
+        assert_eq!(
+            r.resolve_topic("left_arm/reaction_wrench").unwrap(),
+            "/left_arm/reaction_wrench"
+        );
         assert_eq!(r.resolve_topic("/clock").unwrap(), "/clock");
         assert_eq!(r.resolve_topic("~/debug").unwrap(), "/ctl/debug");
         assert!(r.resolve_topic("bad//name").is_err());
@@ -815,12 +838,21 @@ mod tests {
             "other:effort:=x",
         ]);
         let r = a.resolver("ctl", "/").unwrap();
-        assert_eq!(r.resolve_topic("joint_states").unwrap(), "/sim/joint_states");
-        assert_eq!(r.resolve_topic("/r1/joint_states").unwrap(), "/sim/joint_states");
+        assert_eq!(
+            r.resolve_topic("joint_states").unwrap(),
+            "/sim/joint_states"
+        );
+        assert_eq!(
+            r.resolve_topic("/r1/joint_states").unwrap(),
+            "/sim/joint_states"
+        );
         assert_eq!(r.resolve_topic("/clock").unwrap(), "/r1/sim_clock");
         assert_eq!(r.resolve_topic("effort").unwrap(), "/r1/effort");
         assert_eq!(r.resolve_topic("{node}/x").unwrap(), "/r1/ctl/x");
-        assert_eq!(r.topic_name("joint_effort").unwrap().to_string(), "/r1/joint_effort");
+        assert_eq!(
+            r.topic_name("joint_effort").unwrap().to_string(),
+            "/r1/joint_effort"
+        );
         assert!(r.topic_name("joint_effort").unwrap().is_absolute());
     }
 
@@ -842,7 +874,15 @@ mod tests {
              other:\n  ros__parameters:\n    gain: 9.0\n",
         );
         let p = f.path.to_str().unwrap().to_string();
-        let a = parse(&["--ros-args", "-p", "gain:=5.0", "--params-file", &p, "-p", "sim:gain:=7.0"]);
+        let a = parse(&[
+            "--ros-args",
+            "-p",
+            "gain:=5.0",
+            "--params-file",
+            &p,
+            "-p",
+            "sim:gain:=7.0",
+        ]);
         let o = a.parameter_overrides("/controller").unwrap();
         let get = |n: &str| o.iter().find(|x| x.name == n).cloned().unwrap();
         // -p wins over the file whatever the order; node-specific -p for another node ignored.
@@ -851,10 +891,22 @@ mod tests {
         assert_eq!(get("use_sim_time").value, ParameterValue::Boolean(true));
         assert_eq!(
             get("use_sim_time").source,
-            ParamSource::File { path: f.path.clone(), exact: false }
+            ParamSource::File {
+                path: f.path.clone(),
+                exact: false
+            }
         );
-        assert_eq!(get("spo.rho").value, ParameterValue::IntegerArray(vec![1, 2, 3]));
-        assert_eq!(get("spo.name").source, ParamSource::File { path: f.path.clone(), exact: true });
+        assert_eq!(
+            get("spo.rho").value,
+            ParameterValue::IntegerArray(vec![1, 2, 3])
+        );
+        assert_eq!(
+            get("spo.name").source,
+            ParamSource::File {
+                path: f.path.clone(),
+                exact: true
+            }
+        );
 
         let a = parse(&["--ros-args", "--params-file", &p]);
         let o = a.parameter_overrides("/robot1/controller").unwrap();
@@ -872,7 +924,10 @@ mod tests {
         let f = write_yaml("n:\n  ros__parameters:\n    a:\n      b: [1, x]\n");
         let a = parse(&["--ros-args", "--params-file", f.path.to_str().unwrap()]);
         let e = a.parameter_overrides("/n").unwrap_err();
-        assert!(matches!(&e, ArgsError::ParamsFileKey { key, .. } if key == "a.b"), "{e}");
+        assert!(
+            matches!(&e, ArgsError::ParamsFileKey { key, .. } if key == "a.b"),
+            "{e}"
+        );
         let f = write_yaml("n:\n  gain: 1\n");
         let a = parse(&["--ros-args", "--params-file", f.path.to_str().unwrap()]);
         assert!(a.parameter_overrides("/n").is_err());
@@ -909,7 +964,9 @@ mod tests {
                     N.fetch_add(1, Ordering::Relaxed)
                 ));
                 std::fs::create_dir_all(&dir).unwrap();
-                TempFile { path: dir.join(name) }
+                TempFile {
+                    path: dir.join(name),
+                }
             }
         }
         impl Drop for TempFile {

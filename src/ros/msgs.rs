@@ -58,11 +58,6 @@ macro_rules! ros_msg {
     };
 }
 
-impl RosMsg for Time {
-    const PACKAGE: &'static str = "builtin_interfaces";
-    const NAME: &'static str = "Time";
-}
-
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Header {
@@ -371,7 +366,8 @@ mod tests {
         b.extend(b"j1\0\0"); // "j1" NUL + pad
         b.extend(3u32.to_le_bytes());
         b.extend(b"j2\0\0");
-        b.extend(2u32.to_le_bytes()); // position.len, then align 8 for f64
+        b.extend(2u32.to_le_bytes()); // position.len
+        b.extend([0, 0, 0, 0]); // align 8 for f64 (offsets count from the body)
         b.extend(0.5f64.to_le_bytes());
         b.extend((-1.0f64).to_le_bytes());
         b.extend(0u32.to_le_bytes()); // velocity empty
@@ -414,7 +410,10 @@ mod tests {
         let s = StringMsg { data: "hi".into() };
         assert_eq!(decode_cdr::<StringMsg>(&encode_cdr(&s)).unwrap(), s);
         // Trigger request is one byte on the wire (plus padding).
-        assert_eq!(encode_cdr(&TriggerRequest::default()), vec![0, 1, 0, 3, 0, 0, 0, 0]);
+        assert_eq!(
+            encode_cdr(&TriggerRequest::default()),
+            vec![0, 1, 0, 3, 0, 0, 0, 0]
+        );
     }
 
     #[test]
@@ -422,7 +421,8 @@ mod tests {
         let mut b = vec![0, 0, 0, 0];
         b.extend(0u32.to_be_bytes()); // dim empty
         b.extend(0u32.to_be_bytes()); // data_offset
-        b.extend(1u32.to_be_bytes()); // data.len, align 8 next
+        b.extend(1u32.to_be_bytes()); // data.len
+        b.extend([0, 0, 0, 0]); // align 8
         b.extend(4.0f64.to_be_bytes());
         assert_eq!(decode_float64_multi_array(&b).unwrap().data, vec![4.0]);
     }
@@ -431,7 +431,10 @@ mod tests {
     fn bad_input_is_a_named_error_not_a_panic() {
         assert!(matches!(
             decode_joint_state(&[0, 1]),
-            Err(DecodeError::TooShort { ty: "JointState", .. })
+            Err(DecodeError::TooShort {
+                ty: "JointState",
+                ..
+            })
         ));
         assert!(matches!(
             decode_joint_state(&[0, 7, 0, 0, 1, 2, 3, 4]),
@@ -465,7 +468,10 @@ mod tests {
         assert_eq!(time_to_secs_f64(t), -1.5);
         let t = time_from_secs_f64(1.000_000_001).unwrap();
         assert_eq!(time_to_parts(t), (1, 1));
-        assert_eq!(time_to_parts(time_from_parts(1, 1_500_000_000)), (2, 500_000_000));
+        assert_eq!(
+            time_to_parts(time_from_parts(1, 1_500_000_000)),
+            (2, 500_000_000)
+        );
         assert_eq!(time_to_secs_f64(time_from_parts(3, 250_000_000)), 3.25);
         assert!(matches!(
             time_from_secs_f64(f64::NAN),

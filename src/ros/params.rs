@@ -130,21 +130,21 @@ pub struct ParamSpec {
 /// Parameter problems; every variant names the parameter (and the source).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
-    #[error("unknown parameter '{name}' from {source}")]
-    Unknown { name: String, source: ParamSource },
-    #[error("parameter '{name}' from {source}: expected {expected}, got {got}")]
+    #[error("unknown parameter '{name}' from {origin}")]
+    Unknown { name: String, origin: ParamSource },
+    #[error("parameter '{name}' from {origin}: expected {expected}, got {got}")]
     WrongType {
         name: String,
         expected: ParamType,
         got: String,
-        source: ParamSource,
+        origin: ParamSource,
     },
-    #[error("parameter '{name}' from {source}: value {value} is outside {range}")]
+    #[error("parameter '{name}' from {origin}: value {value} is outside {range}")]
     OutOfRange {
         name: String,
         value: String,
         range: Range,
-        source: ParamSource,
+        origin: ParamSource,
     },
     #[error("parameter '{name}' declared twice")]
     Duplicate { name: String },
@@ -238,10 +238,18 @@ impl ParamDecls {
         self.simple(name, ParameterValue::String(default.into()), description)
     }
     pub fn double_array(self, name: &str, default: &[f64], description: &str) -> Self {
-        self.simple(name, ParameterValue::DoubleArray(default.to_vec()), description)
+        self.simple(
+            name,
+            ParameterValue::DoubleArray(default.to_vec()),
+            description,
+        )
     }
     pub fn int_array(self, name: &str, default: &[i64], description: &str) -> Self {
-        self.simple(name, ParameterValue::IntegerArray(default.to_vec()), description)
+        self.simple(
+            name,
+            ParameterValue::IntegerArray(default.to_vec()),
+            description,
+        )
     }
     pub fn string_array(self, name: &str, default: &[&str], description: &str) -> Self {
         let v = default.iter().map(|s| s.to_string()).collect();
@@ -303,13 +311,13 @@ impl ParamDecls {
     ) -> Result<ParameterValue, ParamError> {
         let spec = self.spec(name).ok_or_else(|| ParamError::Unknown {
             name: name.into(),
-            source: source.clone(),
+            origin: source.clone(),
         })?;
         let value = coerce(spec.ty, value).map_err(|got| ParamError::WrongType {
             name: name.into(),
             expected: spec.ty,
             got,
-            source: source.clone(),
+            origin: source.clone(),
         })?;
         if let Some(range) = spec.range {
             if let Some(bad) = out_of_range(&value, range) {
@@ -317,7 +325,7 @@ impl ParamDecls {
                     name: name.into(),
                     value: bad,
                     range,
-                    source: source.clone(),
+                    origin: source.clone(),
                 });
             }
         }
@@ -517,10 +525,10 @@ pub struct ParamValues {
 }
 
 macro_rules! getter {
-    ($fn:ident, $variant:ident, $ty:ty, $pt:expr, $conv:expr) => {
+    ($fn:ident, $variant:ident, $ty:ty, $pt:expr, $x:ident => $conv:expr) => {
         pub fn $fn(&self, name: &str) -> Result<$ty, ParamError> {
             match self.values.get(name) {
-                Some(ParameterValue::$variant(x)) => Ok($conv(x)),
+                Some(ParameterValue::$variant($x)) => Ok($conv),
                 Some(other) => Err(ParamError::Access {
                     name: name.into(),
                     expected: $pt,
@@ -539,23 +547,14 @@ impl ParamValues {
     pub fn iter(&self) -> impl Iterator<Item = (&str, &ParameterValue)> {
         self.values.iter().map(|(k, v)| (k.as_str(), v))
     }
-    getter!(bool, Boolean, bool, ParamType::Bool, |x: &bool| *x);
-    getter!(i64, Integer, i64, ParamType::Integer, |x: &i64| *x);
-    getter!(f64, Double, f64, ParamType::Double, |x: &f64| *x);
-    getter!(str, String, &str, ParamType::String, |x: &String| x.as_str());
-    getter!(f64_array, DoubleArray, &[f64], ParamType::DoubleArray, |x: &Vec<f64>| x
-        .as_slice());
-    getter!(i64_array, IntegerArray, &[i64], ParamType::IntegerArray, |x: &Vec<i64>| x
-        .as_slice());
-    getter!(bool_array, BooleanArray, &[bool], ParamType::BoolArray, |x: &Vec<bool>| x
-        .as_slice());
-    getter!(
-        string_array,
-        StringArray,
-        &[String],
-        ParamType::StringArray,
-        |x: &Vec<String>| x.as_slice()
-    );
+    getter!(bool, Boolean, bool, ParamType::Bool, x => *x);
+    getter!(i64, Integer, i64, ParamType::Integer, x => *x);
+    getter!(f64, Double, f64, ParamType::Double, x => *x);
+    getter!(str, String, &str, ParamType::String, x => x.as_str());
+    getter!(f64_array, DoubleArray, &[f64], ParamType::DoubleArray, x => x.as_slice());
+    getter!(i64_array, IntegerArray, &[i64], ParamType::IntegerArray, x => x.as_slice());
+    getter!(bool_array, BooleanArray, &[bool], ParamType::BoolArray, x => x.as_slice());
+    getter!(string_array, StringArray, &[String], ParamType::StringArray, x => x.as_slice());
 }
 
 struct LiveInner {
@@ -667,7 +666,10 @@ mod tests {
         let e = decls()
             .resolve(&[cli("rate_hz", ParameterValue::String("fast".into()))])
             .unwrap_err();
-        assert!(e.to_string().contains("rate_hz") && e.to_string().contains("integer"), "{e}");
+        assert!(
+            e.to_string().contains("rate_hz") && e.to_string().contains("integer"),
+            "{e}"
+        );
         let e = decls()
             .resolve(&[ParamOverride {
                 name: "gian".into(),
@@ -678,7 +680,10 @@ mod tests {
                 },
             }])
             .unwrap_err();
-        assert!(e.to_string().contains("gian") && e.to_string().contains("/tmp/ctl.yaml"), "{e}");
+        assert!(
+            e.to_string().contains("gian") && e.to_string().contains("/tmp/ctl.yaml"),
+            "{e}"
+        );
         // Wildcard sections may carry other nodes' parameters.
         assert!(decls()
             .resolve(&[ParamOverride {
@@ -695,8 +700,16 @@ mod tests {
             .resolve(&[cli("rate_hz", ParameterValue::Integer(0))])
             .unwrap_err();
         assert!(e.to_string().contains("[1, 1000]"), "{e}");
-        let e = decls().double("gain", 1.0, "again").resolve(&[]).unwrap_err();
-        assert_eq!(e, ParamError::Duplicate { name: "gain".into() });
+        let e = decls()
+            .double("gain", 1.0, "again")
+            .resolve(&[])
+            .unwrap_err();
+        assert_eq!(
+            e,
+            ParamError::Duplicate {
+                name: "gain".into()
+            }
+        );
         let e = ParamDecls::new()
             .double("g", 5.0, "")
             .range_f64(0.0, 1.0)
@@ -720,7 +733,9 @@ mod tests {
             hook: Some(hook),
         };
         // Before arming (node construction), everything passes.
-        assert!(rules.validate("urdf", &ParameterValue::String("x".into())).is_ok());
+        assert!(rules
+            .validate("urdf", &ParameterValue::String("x".into()))
+            .is_ok());
         live.store("gain", ParameterValue::Double(2.0));
         assert_eq!(live.generation(), 0, "startup stores do not count");
         live.arm();

@@ -87,7 +87,10 @@ mod tests {
 
     #[test]
     fn profiles_are_compatible_as_intended() {
-        assert!(matches!(PUBLISHER.reliability, Reliability::Reliable { .. }));
+        assert!(matches!(
+            PUBLISHER.reliability,
+            Reliability::Reliable { .. }
+        ));
         assert_eq!(SUBSCRIPTION.reliability, Reliability::BestEffort);
         assert_eq!(LATCHED_SUBSCRIPTION.durability, Durability::TransientLocal);
         assert_eq!(CLOCK_SUBSCRIPTION.history, History::KeepLast { depth: 1 });

@@ -1,0 +1,245 @@
+//! Validation of incoming `joint_states` and of effort commands. A message is taken whole or
+//! refused whole, with a reason that names what was wrong; nothing here allocates per message
+//! on the accepting path once the name order has been seen.
+
+use super::msgs::JointState;
+
+/// Why a `joint_states` message was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JointStateError {
+    #[error("empty message (no joint names)")]
+    Empty,
+    #[error("{field} has {got} values for {names} names")]
+    Length {
+        field: &'static str,
+        got: usize,
+        names: usize,
+    },
+    #[error("joint '{0}' appears more than once")]
+    Duplicate(String),
+    #[error("joint '{0}' of the model is missing")]
+    Missing(String),
+    #[error("{field} of joint '{joint}' is not finite ({value})")]
+    NonFinite {
+        field: &'static str,
+        joint: String,
+        value: f64,
+    },
+    #[error("stamp {stamp} s is not after the previous {previous} s")]
+    Stale { stamp: f64, previous: f64 },
+}
+
+/// Maps `joint_states` (any order, any extra joints of other robots) onto the model's joints.
+#[derive(Clone, Debug)]
+pub struct JointInput {
+    names: Vec<String>,
+    /// For the last seen message layout: index in the message of each model joint.
+    index: Vec<usize>,
+    layout: Vec<String>,
+}
+
+impl JointInput {
+    pub fn new(model_joints: Vec<String>) -> Self {
+        let n = model_joints.len();
+        JointInput {
+            names: model_joints,
+            index: vec![0; n],
+            layout: Vec::new(),
+        }
+    }
+
+    pub fn joint_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Positions of the model's joints (model order) into `out`. The message is refused if any
+    /// field has the wrong length, a name repeats, a model joint is missing, or a value the
+    /// model needs is not finite. Velocity and effort are optional (empty), checked if present.
+    pub fn positions(&mut self, msg: &JointState, out: &mut [f64]) -> Result<(), JointStateError> {
+        let n = msg.name.len();
+        if n == 0 {
+            return Err(JointStateError::Empty);
+        }
+        if msg.position.len() != n {
+            return Err(JointStateError::Length {
+                field: "position",
+                got: msg.position.len(),
+                names: n,
+            });
+        }
+        for (field, v) in [("velocity", &msg.velocity), ("effort", &msg.effort)] {
+            if !v.is_empty() && v.len() != n {
+                return Err(JointStateError::Length {
+                    field,
+                    got: v.len(),
+                    names: n,
+                });
+            }
+        }
+        if self.layout != msg.name {
+            self.relayout(&msg.name)?;
+        }
+        for (k, &i) in self.index.iter().enumerate() {
+            let p = msg.position[i];
+            if !p.is_finite() {
+                return Err(JointStateError::NonFinite {
+                    field: "position",
+                    joint: self.names[k].clone(),
+                    value: p,
+                });
+            }
+            for (field, v) in [("velocity", &msg.velocity), ("effort", &msg.effort)] {
+                if let Some(x) = v.get(i).filter(|x| !x.is_finite()) {
+                    return Err(JointStateError::NonFinite {
+                        field,
+                        joint: self.names[k].clone(),
+                        value: *x,
+                    });
+                }
+            }
+            out[k] = p;
+        }
+        Ok(())
+    }
+
+    fn relayout(&mut self, names: &[String]) -> Result<(), JointStateError> {
+        for (i, a) in names.iter().enumerate() {
+            if names[..i].contains(a) {
+                self.layout.clear();
+                return Err(JointStateError::Duplicate(a.clone()));
+            }
+        }
+        for (k, want) in self.names.iter().enumerate() {
+            match names.iter().position(|n| n == want) {
+                Some(i) => self.index[k] = i,
+                None => {
+                    self.layout.clear();
+                    return Err(JointStateError::Missing(want.clone()));
+                }
+            }
+        }
+        self.layout = names.to_vec();
+        Ok(())
+    }
+}
+
+/// Why an effort command was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    #[error("effort command has {got} values, expected {expected} (the `joints` order)")]
+    Length { got: usize, expected: usize },
+    #[error("effort for joint '{joint}' is not finite ({value})")]
+    NonFinite { joint: String, value: f64 },
+}
+
+/// Reorder an effort command given in `order` (indices into model order) into model order.
+pub fn command_to_model(
+    data: &[f64],
+    order: &[usize],
+    names: &[String],
+    out: &mut [f64],
+) -> Result<(), CommandError> {
+    if data.len() != order.len() {
+        return Err(CommandError::Length {
+            got: data.len(),
+            expected: order.len(),
+        });
+    }
+    if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+        return Err(CommandError::NonFinite {
+            joint: names[order[i]].clone(),
+            value: data[i],
+        });
+    }
+    for (v, &k) in data.iter().zip(order) {
+        out[k] = *v;
+    }
+    Ok(())
+}
+
+/// Indices into `model` of each name of `joints`; every model joint exactly once.
+pub fn joint_order(joints: &[String], model: &[String]) -> Result<Vec<usize>, String> {
+    let mut order = Vec::with_capacity(joints.len());
+    for j in joints {
+        let i = model
+            .iter()
+            .position(|m| m == j)
+            .ok_or_else(|| format!("'{j}' is not a joint of the model ({})", model.join(", ")))?;
+        if order.contains(&i) {
+            return Err(format!("'{j}' is listed twice"));
+        }
+        order.push(i);
+    }
+    if let Some(m) = model.iter().enumerate().find(|(i, _)| !order.contains(i)) {
+        return Err(format!("model joint '{}' is missing", m.1));
+    }
+    Ok(order)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names() -> Vec<String> {
+        ["a", "b", "c"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn msg(n: &[&str], p: &[f64]) -> JointState {
+        JointState {
+            name: n.iter().map(|s| s.to_string()).collect(),
+            position: p.to_vec(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn reorders_and_ignores_other_robots() {
+        let mut ji = JointInput::new(names());
+        let mut out = [0.0; 3];
+        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 3.0, 1.0, 2.0]), &mut out).unwrap();
+        assert_eq!(out, [1.0, 2.0, 3.0]);
+        // the same layout again uses the cached order
+        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 6.0, 4.0, 5.0]), &mut out).unwrap();
+        assert_eq!(out, [4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn refuses_bad_messages_whole() {
+        let mut ji = JointInput::new(names());
+        let mut out = [7.0; 3];
+        let cases = [
+            (msg(&[], &[]), "empty"),
+            (msg(&["a", "b", "c"], &[1.0, 2.0]), "position has 2"),
+            (msg(&["a", "b", "b"], &[1.0, 2.0, 3.0]), "'b' appears"),
+            (msg(&["a", "b"], &[1.0, 2.0]), "'c' of the model is missing"),
+            (msg(&["a", "b", "c"], &[1.0, f64::NAN, 3.0]), "position of joint 'b'"),
+        ];
+        for (m, want) in cases {
+            let e = ji.positions(&m, &mut out).unwrap_err().to_string();
+            assert!(e.contains(want), "{e} vs {want}");
+            assert_eq!(out, [7.0; 3], "state untouched");
+        }
+        let mut m = msg(&["a", "b", "c"], &[1.0, 2.0, 3.0]);
+        m.velocity = vec![0.0, f64::INFINITY, 0.0];
+        assert!(ji.positions(&m, &mut out).unwrap_err().to_string().contains("velocity"));
+        m.velocity = vec![0.0];
+        assert!(ji.positions(&m, &mut out).is_err());
+        m.velocity.clear();
+        ji.positions(&m, &mut out).unwrap();
+    }
+
+    #[test]
+    fn commands_and_order() {
+        let n = names();
+        let order = joint_order(&["c".into(), "a".into(), "b".into()], &n).unwrap();
+        let mut out = [0.0; 3];
+        command_to_model(&[3.0, 1.0, 2.0], &order, &n, &mut out).unwrap();
+        assert_eq!(out, [1.0, 2.0, 3.0]);
+        assert!(command_to_model(&[1.0], &order, &n, &mut out).is_err());
+        let e = command_to_model(&[1.0, f64::NAN, 2.0], &order, &n, &mut out).unwrap_err();
+        assert!(e.to_string().contains("'a'"));
+        assert!(joint_order(&["a".into(), "a".into(), "b".into()], &n).is_err());
+        assert!(joint_order(&["a".into(), "b".into()], &n).unwrap_err().contains("'c'"));
+        assert!(joint_order(&["a".into(), "b".into(), "z".into()], &n).is_err());
+    }
+}

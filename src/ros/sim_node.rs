@@ -1,0 +1,381 @@
+//! The simulator node `dual_arm_sim`: `joint_effort` in → [`World::step`] → `joint_states`,
+//! `/clock` and the ground truth out. Real time at `rate_hz`, or `lockstep`: one publish per
+//! received command, deterministic and as fast as the loop goes.
+
+use super::args::RosArgs;
+use super::controller_node::{joint_state, stamp, wrench_stamped};
+use super::joint_input::{command_to_model, joint_order};
+use super::logging::RateLimited;
+use super::msgs::{Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse, WrenchStamped};
+use super::node::RosNode;
+use super::params::{ParamDecls, ParamValues};
+use super::qos;
+use super::shutdown::shutdown_signal;
+use crate::model::{self, Model};
+use crate::params::Case;
+use crate::scenario;
+use crate::sim::World;
+use crate::warn_rate_limited;
+use futures::StreamExt;
+use ros2_client::Publisher;
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+pub const NODE_NAME: &str = "dual_arm_sim";
+
+fn decls() -> ParamDecls {
+    ParamDecls::new()
+        .string(
+            "robot_description_file",
+            &scenario::default_urdf().display().to_string(),
+            "URDF file; empty: take /robot_description",
+        )
+        .string_array("arms", &["left:left_ee", "right:right_ee"], "arms as NAME:TIP_LINK")
+        .string_array("joints", &[], "order of joint_effort (default: model order)")
+        .string(
+            "sim_params_file",
+            &scenario::default_sim_params().display().to_string(),
+            "YAML with the sim: section",
+        )
+        .string("scenario", "IV", "paper case I..IV (contact, external force)")
+        .string("mode", "realtime", "realtime | lockstep")
+        .double("rate_hz", 1000.0, "joint_states rate in real time (Hz)")
+        .range_f64(1.0, 10000.0)
+        .double("command_timeout", 0.1, "hold the last effort this long (s), then zero")
+        .range_f64(1e-3, 60.0)
+        .bool("noise", true, "encoder noise on joint_states (the sim file's amplitude, hold, seed)")
+        .string("stats_file", "", "write round-trip statistics (JSON) here at shutdown")
+}
+
+/// Round trip from publishing `joint_states` to receiving the effort command.
+#[derive(Serialize, Debug, Default)]
+pub struct LoopStats {
+    pub mode: String,
+    pub cycles: u64,
+    pub commands: u64,
+    pub missed_cycles: u64,
+    pub round_trip_p50_us: f64,
+    pub round_trip_p99_us: f64,
+    pub round_trip_max_us: f64,
+    pub wall_s: f64,
+    pub sim_time_s: f64,
+    pub steps_per_s: f64,
+}
+
+/// Latency histogram in 1 µs bins, preallocated (no allocation per sample).
+struct Histogram {
+    bins: Vec<u32>,
+    max_us: f64,
+    n: u64,
+}
+
+impl Histogram {
+    fn new() -> Self {
+        Histogram {
+            bins: vec![0; 100_000],
+            max_us: 0.0,
+            n: 0,
+        }
+    }
+    fn add(&mut self, d: Duration) {
+        let us = d.as_secs_f64() * 1e6;
+        let i = (us as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.max_us = self.max_us.max(us);
+        self.n += 1;
+    }
+    fn quantile(&self, q: f64) -> f64 {
+        if self.n == 0 {
+            return f64::NAN;
+        }
+        let target = (q * self.n as f64).ceil().max(1.0) as u64;
+        let mut acc = 0u64;
+        for (i, b) in self.bins.iter().enumerate() {
+            acc += *b as u64;
+            if acc >= target {
+                return i as f64 + 0.5;
+            }
+        }
+        self.max_us
+    }
+}
+
+struct Publishers {
+    js: Publisher<JointState>,
+    truth_js: Publisher<JointState>,
+    clock: Publisher<Clock>,
+    wrench: Vec<Publisher<WrenchStamped>>,
+    ext: Publisher<JointState>,
+}
+
+impl Publishers {
+    /// Publish the world's state and truth; false if a publish failed.
+    fn publish(&self, w: &World, names: &[String], tips: &[String]) -> bool {
+        let st = stamp(w.time());
+        let truth = w.truth();
+        let mut ok = self.clock.publish(Clock { clock: st }).is_ok();
+        ok &= self
+            .js
+            .publish(joint_state(st, names, w.measured_positions(), w.velocities(), &truth.applied_effort))
+            .is_ok();
+        ok &= self
+            .truth_js
+            .publish(joint_state(st, names, w.positions(), w.velocities(), &truth.applied_effort))
+            .is_ok();
+        ok &= self.ext.publish(joint_state(st, names, &[], &[], &truth.external_torque)).is_ok();
+        for ((p, a), tip) in self.wrench.iter().zip(&truth.arms).zip(tips) {
+            ok &= p
+                .publish(wrench_stamped(st, tip, a.wrench_ee.force.into(), a.wrench_ee.torque.into()))
+                .is_ok();
+        }
+        ok
+    }
+}
+
+fn arms_of(p: &ParamValues) -> Result<Vec<(String, String)>, String> {
+    p.string_array("arms")
+        .map_err(|e| e.to_string())?
+        .iter()
+        .map(|a| {
+            a.split_once(':')
+                .map(|(n, t)| (n.to_string(), t.to_string()))
+                .ok_or_else(|| format!("parameter 'arms': '{a}' is not NAME:TIP_LINK"))
+        })
+        .collect()
+}
+
+async fn model_from(p: &ParamValues, desc: &ros2_client::Subscription<StringMsg>) -> Result<Model, String> {
+    let arms = arms_of(p)?;
+    let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let file = p.str("robot_description_file").map_err(|e| e.to_string())?;
+    if !file.is_empty() {
+        return model::load_file(std::path::Path::new(file), &spec, model::GRAVITY)
+            .map_err(|e| format!("parameter 'robot_description_file': {e}"));
+    }
+    log::info!("robot_description_file is empty: waiting for /robot_description");
+    let stream = desc.async_stream();
+    let mut stream = std::pin::pin!(stream);
+    loop {
+        match stream.next().await {
+            Some(Ok((m, _))) => {
+                return model::build("/robot_description", &m.data, &spec, model::GRAVITY).map_err(|e| e.to_string())
+            }
+            Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
+            None => return Err("/robot_description: subscription ended".into()),
+        }
+    }
+}
+
+/// Run the node until SIGINT/SIGTERM.
+pub async fn run(args: RosArgs) -> Result<(), String> {
+    let mut node = RosNode::new(&args, NODE_NAME, "/", decls(), None).map_err(|e| e.to_string())?;
+    let p = node.params().clone();
+    let s = |n: &str| p.str(n).map(str::to_string).map_err(|e| e.to_string());
+    let f = |n: &str| p.f64(n).map_err(|e| e.to_string());
+    let case: Case = s("scenario")?
+        .parse()
+        .map_err(|e: crate::params::ParamError| format!("parameter 'scenario': {}", e.reason))?;
+    let lockstep = match s("mode")?.as_str() {
+        "lockstep" => true,
+        "realtime" => false,
+        other => return Err(format!("parameter 'mode': '{other}' is not realtime or lockstep")),
+    };
+    let rate_hz = f("rate_hz")?;
+    let command_timeout = Duration::from_secs_f64(f("command_timeout")?);
+    let stats_file = s("stats_file")?;
+
+    let desc_sub = node
+        .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
+        .map_err(|e| e.to_string())?;
+    let model = model_from(&p, &desc_sub).await?;
+    drop(desc_sub);
+    let names = model.joint_names();
+    let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
+        j if j.is_empty() => names.clone(),
+        j => j.to_vec(),
+    };
+    let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
+    let mut sp = scenario::sim_params(case, std::path::Path::new(&s("sim_params_file")?))?;
+    sp.noise.enabled = p.bool("noise").map_err(|e| e.to_string())?;
+    let mut world = World::new(model.clone(), sp).map_err(|e| e.to_string())?;
+    let steps_per_publish = ((1.0 / (rate_hz * world.dt())).round() as u64).max(1);
+    let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
+
+    let mut wrench = Vec::new();
+    for c in &model.chains {
+        wrench.push(
+            node.create_publisher::<WrenchStamped>(&format!("sim/{}_arm/contact_wrench", c.name), qos::PUBLISHER)
+                .map_err(|e| e.to_string())?,
+        );
+    }
+    let pubs = Publishers {
+        js: node.create_publisher("joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?,
+        truth_js: node.create_publisher("sim/true_joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?,
+        clock: node.create_publisher("/clock", qos::CLOCK_PUBLISHER).map_err(|e| e.to_string())?,
+        wrench,
+        ext: node.create_publisher("sim/external_torque", qos::PUBLISHER).map_err(|e| e.to_string())?,
+    };
+    let cmd_sub = node
+        .create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION)
+        .map_err(|e| e.to_string())?;
+    let reset_srv = node.create_service::<Trigger>("~/reset").map_err(|e| e.to_string())?;
+    node.start_spinner().map_err(|e| e.to_string())?;
+    log::info!(
+        "{} ready on domain {}: case {case}, {} at {rate_hz} Hz ({} physics steps of {} s per publish)",
+        node.names().fully_qualified_node_name(),
+        node.domain_id(),
+        if lockstep { "lockstep" } else { "real time" },
+        steps_per_publish,
+        world.dt()
+    );
+
+    let mut hist = Histogram::new();
+    let mut stats = LoopStats {
+        mode: if lockstep { "lockstep" } else { "realtime" }.into(),
+        ..Default::default()
+    };
+    let mut cmd = vec![0.0; names.len()];
+    let zero = vec![0.0; names.len()];
+    let mut limiter = RateLimited::new(Duration::from_secs(2));
+    let mut last_cmd: Option<Instant> = None;
+    let mut holding_zero = false;
+    let mut last_pub = Instant::now();
+    let mut answered = true;
+    let mut frozen = false;
+    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let mut ticker = tokio::time::interval(if lockstep { Duration::from_millis(100) } else { period });
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let started = Instant::now();
+    pubs.publish(&world, &names, &tips);
+
+    {
+        let cmds = cmd_sub.async_stream();
+        let mut cmds = std::pin::pin!(cmds);
+        let reqs = reset_srv.receive_request_stream();
+        let mut reqs = std::pin::pin!(reqs);
+        let shutdown = shutdown_signal();
+        let mut shutdown = std::pin::pin!(shutdown);
+        loop {
+            tokio::select! {
+                sig = &mut shutdown => {
+                    log::info!("{sig:?}: shutting down");
+                    break;
+                }
+                Some(m) = cmds.next() => {
+                    let m = match m {
+                        Ok((m, _)) => m,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, "read", "joint_effort: cannot read a message: {e:?}");
+                            continue;
+                        }
+                    };
+                    if let Err(e) = command_to_model(&m.data, &order, &names, &mut cmd) {
+                        warn_rate_limited!(limiter, "cmd", "joint_effort refused, holding the last valid command: {e}");
+                        continue;
+                    }
+                    if let Err(e) = world.set_command(&cmd) {
+                        warn_rate_limited!(limiter, "cmd", "joint_effort refused: {e}");
+                        continue;
+                    }
+                    if holding_zero {
+                        log::info!("effort commands are back");
+                        holding_zero = false;
+                    }
+                    stats.commands += 1;
+                    last_cmd = Some(Instant::now());
+                    if !answered {
+                        hist.add(last_pub.elapsed());
+                        answered = true;
+                    }
+                    if lockstep && !frozen {
+                        frozen = !step(&mut world, steps_per_publish);
+                        if !frozen {
+                            stats.cycles += 1;
+                            if !pubs.publish(&world, &names, &tips) {
+                                warn_rate_limited!(limiter, "publish", "a publish failed");
+                            }
+                            last_pub = Instant::now();
+                            answered = false;
+                        }
+                    }
+                }
+                _ = ticker.tick() => {
+                    if lockstep {
+                        // Re-announce the state so that a controller that joins late starts.
+                        if last_pub.elapsed() >= Duration::from_millis(100) && !frozen {
+                            pubs.publish(&world, &names, &tips);
+                            last_pub = Instant::now();
+                            answered = false;
+                        }
+                        continue;
+                    }
+                    if last_cmd.is_some_and(|t| t.elapsed() > command_timeout) && !holding_zero {
+                        log::warn!(
+                            "no effort command for {:.0} ms: applying zero effort",
+                            command_timeout.as_secs_f64() * 1e3
+                        );
+                        let _ = world.set_command(&zero);
+                        holding_zero = true;
+                    }
+                    if frozen {
+                        continue;
+                    }
+                    if stats.commands > 0 && !answered && !holding_zero {
+                        stats.missed_cycles += 1;
+                    }
+                    frozen = !step(&mut world, steps_per_publish);
+                    if frozen {
+                        continue;
+                    }
+                    stats.cycles += 1;
+                    if !pubs.publish(&world, &names, &tips) {
+                        warn_rate_limited!(limiter, "publish", "a publish failed");
+                    }
+                    last_pub = Instant::now();
+                    answered = false;
+                }
+                Some(req) = reqs.next() => {
+                    if let Ok((id, _)) = req {
+                        world.reset();
+                        frozen = false;
+                        log::info!("reset: the world is back at its initial state, t = 0");
+                        pubs.publish(&world, &names, &tips);
+                        last_pub = Instant::now();
+                        answered = false;
+                        let r = TriggerResponse { success: true, message: "simulation reset".into() };
+                        if let Err(e) = reset_srv.async_send_response(id, r).await {
+                            log::warn!("reset response failed: {e:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    stats.wall_s = started.elapsed().as_secs_f64();
+    stats.sim_time_s = world.time();
+    stats.steps_per_s = stats.cycles as f64 / stats.wall_s.max(1e-9);
+    stats.round_trip_p50_us = hist.quantile(0.5);
+    stats.round_trip_p99_us = hist.quantile(0.99);
+    stats.round_trip_max_us = hist.max_us;
+    let json = serde_json::to_string(&stats).unwrap_or_default();
+    log::info!("loop statistics: {json}");
+    if !stats_file.is_empty() {
+        if let Err(e) = std::fs::write(&stats_file, format!("{json}\n")) {
+            log::error!("parameter 'stats_file': cannot write '{stats_file}': {e}");
+        }
+    }
+    drop((pubs, cmd_sub, reset_srv));
+    node.shutdown();
+    Ok(())
+}
+
+/// Advance the world; false (with one error logged) once its state stops being finite.
+fn step(world: &mut World, n: u64) -> bool {
+    for _ in 0..n {
+        if let Err(e) = world.step() {
+            log::error!("simulation stopped: {e}; call ~/reset to start again");
+            return false;
+        }
+    }
+    true
+}
