@@ -28,15 +28,31 @@ fn bench_model(c: &mut Criterion) {
     let mut g = c.benchmark_group("model/left");
     g.bench_function("aba", |b| {
         b.iter(|| {
-            model::aba(chain, &mut data, black_box(&Q), black_box(&V), black_box(&TAU), None)[0]
+            model::aba(
+                chain,
+                &mut data,
+                black_box(&Q),
+                black_box(&V),
+                black_box(&TAU),
+                None,
+            )[0]
         })
     });
     g.bench_function("rnea", |b| {
         b.iter(|| {
-            model::rnea(chain, &mut data, black_box(&Q), black_box(&V), black_box(&TAU), None)[0]
+            model::rnea(
+                chain,
+                &mut data,
+                black_box(&Q),
+                black_box(&V),
+                black_box(&TAU),
+                None,
+            )[0]
         })
     });
-    g.bench_function("crba", |b| b.iter(|| model::crba(chain, &mut data, black_box(&Q))[(0, 0)]));
+    g.bench_function("crba", |b| {
+        b.iter(|| model::crba(chain, &mut data, black_box(&Q))[(0, 0)])
+    });
     g.bench_function("jacobian", |b| {
         b.iter(|| model::jacobian(chain, &mut data, black_box(&Q))[(0, 0)])
     });
@@ -49,7 +65,10 @@ fn bench_world(c: &mut Criterion) {
     const CHUNK: u64 = 2000;
     let setup = setup();
     let mut g = c.benchmark_group("sim/world_step");
-    for (name, integrator) in [("rk4", Integrator::Rk4), ("semi_implicit", Integrator::SemiImplicit)] {
+    for (name, integrator) in [
+        ("rk4", Integrator::Rk4),
+        ("semi_implicit", Integrator::SemiImplicit),
+    ] {
         let mut params = setup.sim.clone();
         params.integrator = integrator;
         let mut world = World::new(setup.model.clone(), params).expect("world");
@@ -101,7 +120,9 @@ fn bench_controller(c: &mut Criterion) {
             for (j, (qj, q0j)) in q.iter_mut().zip(&q0).enumerate() {
                 *qj = q0j + 0.1 * (0.5 * t + 0.3 * j as f64).sin();
             }
-            ctl.update(black_box(t), black_box(&q)).expect("update").effort[0]
+            ctl.update(black_box(t), black_box(&q))
+                .expect("update")
+                .effort[0]
         })
     });
 }

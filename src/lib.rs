@@ -7,8 +7,8 @@
 
 pub mod control;
 pub mod model;
+pub mod offline;
 pub mod params;
 pub mod ros;
 pub mod scenario;
-pub mod offline;
 pub mod sim;

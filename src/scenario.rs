@@ -114,7 +114,9 @@ pub fn control_params(
 
 /// The simulator's parameters for `case`: the `sim:` section of `sim_file` with the case applied.
 pub fn sim_params(case: Case, sim_file: &Path) -> Result<SimParams, String> {
-    Ok(SimParams::load(sim_file).map_err(|e| e.to_string())?.with_case(case))
+    Ok(SimParams::load(sim_file)
+        .map_err(|e| e.to_string())?
+        .with_case(case))
 }
 
 /// The package's defaults for `case`, with `overrides` (a [`ParamsFile`]) applied on top.
@@ -125,13 +127,16 @@ pub fn setup(case: Case, urdf: &Path, overrides: Option<&Path>) -> Result<Setup,
             let f: ParamsFile = params::load_yaml(p).map_err(|e| e.to_string())?;
             let name = p.display().to_string();
             if let Some(s) = &f.sim {
-                s.validate_at("sim").map_err(|e| e.in_file(&name).to_string())?;
+                s.validate_at("sim")
+                    .map_err(|e| e.in_file(&name).to_string())?;
             }
             if let Some(c) = &f.control {
-                c.validate_at("control").map_err(|e| e.in_file(&name).to_string())?;
+                c.validate_at("control")
+                    .map_err(|e| e.in_file(&name).to_string())?;
             }
             if let Some(s) = &f.scenario {
-                s.validate_at("scenario").map_err(|e| e.in_file(&name).to_string())?;
+                s.validate_at("scenario")
+                    .map_err(|e| e.in_file(&name).to_string())?;
             }
             f
         }

@@ -37,7 +37,10 @@ fn dt_edge_cases_reinitialise_and_stay_finite() {
     for t in [0.001, 0.0005, 1000.0] {
         let o = c.update(t, &HOME).unwrap();
         assert!(o.reinitialised, "t = {t}");
-        assert!(!o.estimate_valid, "a restart must mark the estimate invalid");
+        assert!(
+            !o.estimate_valid,
+            "a restart must mark the estimate invalid"
+        );
         assert!(all_finite(&c));
     }
     // and it runs on afterwards
@@ -63,8 +66,17 @@ fn bad_measurements_are_refused_and_change_nothing() {
         Err(ControlError::NonFinite { joint, .. }) => assert_eq!(joint, "right_joint_2"),
         other => panic!("{other:?}"),
     }
-    assert!(matches!(c.update(0.05, &HOME[..5]), Err(ControlError::Length { expected: 6, got: 5 })));
-    assert!(matches!(c.update(f64::INFINITY, &HOME), Err(ControlError::Time(_))));
+    assert!(matches!(
+        c.update(0.05, &HOME[..5]),
+        Err(ControlError::Length {
+            expected: 6,
+            got: 5
+        })
+    ));
+    assert!(matches!(
+        c.update(f64::INFINITY, &HOME),
+        Err(ControlError::Time(_))
+    ));
     assert_eq!(c.output().effort, before.effort);
     assert_eq!(c.output().q_hat, before.q_hat);
     // the next good one continues without a restart
@@ -77,7 +89,10 @@ fn wild_measurements_never_produce_nan() {
     let mut t = 0.0;
     for k in 0..2000 {
         t += 1e-3;
-        let q: Vec<f64> = HOME.iter().map(|h| h + if k % 7 == 0 { 1e5 } else { -1e5 } * (k as f64)).collect();
+        let q: Vec<f64> = HOME
+            .iter()
+            .map(|h| h + if k % 7 == 0 { 1e5 } else { -1e5 } * (k as f64))
+            .collect();
         c.update(t, &q).unwrap();
         assert!(all_finite(&c), "cycle {k}");
         for (e, lim) in c.output().effort.iter().zip([10.0; 6]) {
@@ -98,9 +113,16 @@ fn live_design_change_reapplies_the_rule() {
     assert!((g.alpha3 - 30.0f64.sqrt()).abs() < 1e-12);
     assert_ne!(c.gains()[1].c, 90.0);
     d.eps0 = -1.0;
-    let e = c.set_design(Some("left_joint_3"), d).unwrap_err().to_string();
+    let e = c
+        .set_design(Some("left_joint_3"), d)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("eps0"), "{e}");
-    assert_eq!(c.gains()[2].c, 90.0, "a refused change leaves the gains alone");
+    assert_eq!(
+        c.gains()[2].c,
+        90.0,
+        "a refused change leaves the gains alone"
+    );
 }
 
 #[test]
@@ -114,14 +136,21 @@ fn wrench_solver_inverts_the_jacobian_transpose() {
     // A planar force and torque in the world (x–z force, torque about y).
     let f_world = Vector3::new(1.5, 0.0, -2.0);
     let n_world = Vector3::new(0.0, 0.05, 0.0);
-    let w6 = DVector::from_column_slice(&[f_world.x, f_world.y, f_world.z, n_world.x, n_world.y, n_world.z]);
+    let w6 = DVector::from_column_slice(&[
+        f_world.x, f_world.y, f_world.z, n_world.x, n_world.y, n_world.z,
+    ]);
     let tau = j.transpose() * w6;
     let mut solver = WrenchSolver::new(3);
     let w = solver.solve(&j, &rot, tau.as_slice(), 1e-6);
     let f_ee = rot.transpose() * f_world;
     let n_ee = rot.transpose() * n_world;
     for i in 0..3 {
-        assert!((w.force[i] - f_ee[i]).abs() < 1e-6, "force {i}: {} vs {}", w.force[i], f_ee[i]);
+        assert!(
+            (w.force[i] - f_ee[i]).abs() < 1e-6,
+            "force {i}: {} vs {}",
+            w.force[i],
+            f_ee[i]
+        );
         assert!((w.torque[i] - n_ee[i]).abs() < 1e-6, "torque {i}");
     }
     // At the stretched-out singularity it stays finite.
@@ -144,7 +173,12 @@ fn nominal_inertia_is_the_constant_part_of_the_closed_form() {
     let expect = [[a11, a12, a13], [a12, a22, a13], [a13, a13, a13]];
     for r in 0..3 {
         for c in 0..3 {
-            assert!((a[(r, c)] - expect[r][c]).abs() < 1e-12, "A[{r},{c}] {} vs {}", a[(r, c)], expect[r][c]);
+            assert!(
+                (a[(r, c)] - expect[r][c]).abs() < 1e-12,
+                "A[{r},{c}] {} vs {}",
+                a[(r, c)],
+                expect[r][c]
+            );
         }
     }
 }

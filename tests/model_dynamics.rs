@@ -12,18 +12,30 @@ const G: f64 = 9.81;
 
 fn dual_arm() -> Model {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/dual_arm.urdf");
-    model::load_file(&path, &[("left", "left_ee"), ("right", "right_ee")], model::GRAVITY).unwrap()
+    model::load_file(
+        &path,
+        &[("left", "left_ee"), ("right", "right_ee")],
+        model::GRAVITY,
+    )
+    .unwrap()
 }
 
 /// A small deterministic generator so that the test needs no seed handling.
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
     fn vec3(&mut self, scale: f64) -> [f64; 3] {
-        [self.next() * scale, self.next() * scale, self.next() * scale]
+        [
+            self.next() * scale,
+            self.next() * scale,
+            self.next() * scale,
+        ]
     }
 }
 
@@ -35,7 +47,12 @@ fn closed_form_mass(q: &[f64; 3]) -> Matrix3<f64> {
     let c23 = (q[1] + q[2]).cos();
     let m11 = m1 * l1 * l1 / 3.0
         + m2 * (l1 * l1 + l2 * l2 / 3.0 + l1 * l2 * c2)
-        + m3 * (l1 * l1 + l2 * l2 + l3 * l3 / 3.0 + 2.0 * l1 * l2 * c2 + l1 * l3 * c23 + l2 * l3 * c3);
+        + m3 * (l1 * l1
+            + l2 * l2
+            + l3 * l3 / 3.0
+            + 2.0 * l1 * l2 * c2
+            + l1 * l3 * c23
+            + l2 * l3 * c3);
     let m12 = m2 * (l2 * l2 / 3.0 + l1 * l2 * c2 / 2.0)
         + m3 * (l2 * l2 + l3 * l3 / 3.0 + l1 * l2 * c2 + l1 * l3 * c23 / 2.0 + l2 * l3 * c3);
     let m13 = m3 * (l3 * l3 / 3.0 + l1 * l3 * c23 / 2.0 + l2 * l3 * c3 / 2.0);
@@ -51,7 +68,9 @@ fn closed_form_gravity(q: &[f64; 3]) -> Vector3<f64> {
     let c123 = (q[0] + q[1] + q[2]).cos();
     let g3 = M * G * L * c123 / 2.0;
     let g2 = M * G * L * c12 / 2.0 + M * G * (L * c12 + L * c123 / 2.0);
-    let g1 = M * G * L * c1 / 2.0 + M * G * (L * c1 + L * c12 / 2.0) + M * G * (L * c1 + L * c12 + L * c123 / 2.0);
+    let g1 = M * G * L * c1 / 2.0
+        + M * G * (L * c1 + L * c12 / 2.0)
+        + M * G * (L * c1 + L * c12 + L * c123 / 2.0);
     Vector3::new(g1, g2, g3)
 }
 
@@ -88,7 +107,14 @@ fn model_has_two_arms_in_urdf_order() {
     assert_eq!(m.chains.len(), 2);
     assert_eq!(
         m.joint_names(),
-        ["left_joint_1", "left_joint_2", "left_joint_3", "right_joint_1", "right_joint_2", "right_joint_3"]
+        [
+            "left_joint_1",
+            "left_joint_2",
+            "left_joint_3",
+            "right_joint_1",
+            "right_joint_2",
+            "right_joint_3"
+        ]
     );
     assert_eq!(m.chains[0].tip_link, "left_ee");
     for c in &m.chains {
@@ -123,7 +149,11 @@ fn mass_matrix_and_gravity_match_closed_form() {
             let g = model::gravity(chain, &mut d, &q).clone();
             let gc = closed_form_gravity(&q);
             for i in 0..3 {
-                assert!((g[i] - gc[i]).abs() <= 1e-9 * gc.amax().max(1e-12), "{} g[{i}]", chain.name);
+                assert!(
+                    (g[i] - gc[i]).abs() <= 1e-9 * gc.amax().max(1e-12),
+                    "{} g[{i}]",
+                    chain.name
+                );
             }
         }
     }
@@ -142,7 +172,13 @@ fn bias_matches_christoffel_symbols_of_closed_form() {
             let hc = closed_form_coriolis(&q, &v) + closed_form_gravity(&q);
             for i in 0..3 {
                 // Finite differences of M limit this comparison to ~1e-7.
-                assert!(rel(h[i], hc[i]) < 1e-6, "{} h[{i}] {} vs {}", chain.name, h[i], hc[i]);
+                assert!(
+                    rel(h[i], hc[i]) < 1e-6,
+                    "{} h[{i}] {} vs {}",
+                    chain.name,
+                    h[i],
+                    hc[i]
+                );
             }
         }
     }
@@ -194,10 +230,15 @@ fn aba_inverts_rnea_with_external_wrench() {
             let mm = model::crba(chain, &mut d, &q).clone();
             let h = model::bias(chain, &mut d, &q, &v).clone();
             let j = model::jacobian(chain, &mut d, &q).clone();
-            let w6 = DVector::from_column_slice(&[w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]);
+            let w6 = DVector::from_column_slice(&[
+                w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z,
+            ]);
             let rhs = DVector::from_column_slice(&tau) - h + j.transpose() * w6;
             let expect = mm.cholesky().unwrap().solve(&rhs);
-            assert!((&ddq - &expect).amax() < 1e-9 * expect.amax().max(1.0), "{ddq} vs {expect}");
+            assert!(
+                (&ddq - &expect).amax() < 1e-9 * expect.amax().max(1.0),
+                "{ddq} vs {expect}"
+            );
             // And RNEA of that acceleration with the same wrench gives τ back.
             let t = model::rnea(chain, &mut d, &q, &v, ddq.as_slice(), Some(&w)).clone();
             assert!((t - DVector::from_column_slice(&tau)).amax() < 1e-10);
@@ -248,9 +289,9 @@ fn geometry_is_planar_and_mirrored() {
     let pr = model::ee_position(&m.chains[1], &mut dr, &q);
     assert!(pl.y.abs() < 1e-15 && pr.y.abs() < 1e-15);
     assert!((pl.x + pr.x).abs() < 1e-12 && (pl.z - pr.z).abs() < 1e-12);
-    // θ = 0 stretches the left arm along +x from its base at (−0.54, 0, 0.4).
+    // θ = 0 stretches the left arm along +x from its base at (−0.4818, 0, 0.4).
     let p0 = model::ee_position(&m.chains[0], &mut dl, &[0.0; 3]);
-    assert!((p0 - Vector3::new(0.06, 0.0, 0.4)).norm() < 1e-12);
+    assert!((p0 - Vector3::new(0.6 - 0.4818, 0.0, 0.4)).norm() < 1e-12);
     // A positive θ1 raises it.
     let pu = model::ee_position(&m.chains[0], &mut dl, &[0.1, 0.0, 0.0]);
     assert!(pu.z > 0.4);
@@ -258,7 +299,9 @@ fn geometry_is_planar_and_mirrored() {
 }
 
 fn load_err(text: &str, arms: &[(&str, &str)]) -> String {
-    model::build("test.urdf", text, arms, model::GRAVITY).unwrap_err().to_string()
+    model::build("test.urdf", text, arms, model::GRAVITY)
+        .unwrap_err()
+        .to_string()
 }
 
 const ONE_LINK: &str = r#"<robot name="r">
@@ -270,51 +313,88 @@ const ONE_LINK: &str = r#"<robot name="r">
 </robot>"#;
 
 fn one_link(jtype: &str, mass: &str, ixx: &str) -> String {
-    ONE_LINK.replace("JTYPE", jtype).replace("MASS", mass).replace("IXX", ixx)
+    ONE_LINK
+        .replace("JTYPE", jtype)
+        .replace("MASS", mass)
+        .replace("IXX", ixx)
 }
 
 #[test]
 fn loading_errors_name_file_element_and_reason() {
-    let missing = model::load_file(Path::new("/nonexistent/robot.urdf"), &[("a", "b")], model::GRAVITY)
-        .unwrap_err()
-        .to_string();
-    assert!(missing.contains("/nonexistent/robot.urdf") && missing.contains("cannot read"), "{missing}");
+    let missing = model::load_file(
+        Path::new("/nonexistent/robot.urdf"),
+        &[("a", "b")],
+        model::GRAVITY,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        missing.contains("/nonexistent/robot.urdf") && missing.contains("cannot read"),
+        "{missing}"
+    );
 
     let xml = load_err("<robot name='r'><link name='a'></robot>", &[("a", "a")]);
-    assert!(xml.contains("test.urdf") && xml.contains("not a valid URDF"), "{xml}");
+    assert!(
+        xml.contains("test.urdf") && xml.contains("not a valid URDF"),
+        "{xml}"
+    );
 
     let tip = load_err(&one_link("revolute", "1", "0.01"), &[("arm", "nope")]);
     assert!(tip.contains("arm 'arm'") && tip.contains("'nope'"), "{tip}");
 
     let floating = load_err(&one_link("floating", "1", "0.01"), &[("arm", "l1")]);
-    assert!(floating.contains("joint 'j1'") && floating.contains("floating"), "{floating}");
+    assert!(
+        floating.contains("joint 'j1'") && floating.contains("floating"),
+        "{floating}"
+    );
 
     let neg = load_err(&one_link("revolute", "-1", "0.01"), &[("arm", "l1")]);
     assert!(neg.contains("link 'l1'") && neg.contains("mass"), "{neg}");
 
     let zero = load_err(&one_link("revolute", "0", "0"), &[("arm", "l1")]);
-    assert!(zero.contains("link 'l1'") && zero.contains("zero <mass>"), "{zero}");
+    assert!(
+        zero.contains("link 'l1'") && zero.contains("zero <mass>"),
+        "{zero}"
+    );
     let massless = ONE_LINK.replace("JTYPE", "revolute").replace(
         r#"<inertial><mass value="MASS"/>
     <inertia ixx="IXX" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
         "",
     );
     let zero = load_err(&massless, &[("arm", "l1")]);
-    assert!(zero.contains("joint 'j1'") && zero.contains("zero mass"), "{zero}");
+    assert!(
+        zero.contains("joint 'j1'") && zero.contains("zero mass"),
+        "{zero}"
+    );
 
     let npd = load_err(&one_link("revolute", "1", "-0.01"), &[("arm", "l1")]);
-    assert!(npd.contains("link 'l1'") && npd.contains("positive-definite"), "{npd}");
+    assert!(
+        npd.contains("link 'l1'") && npd.contains("positive-definite"),
+        "{npd}"
+    );
 
     // Continuous and prismatic joints load.
     for t in ["continuous", "prismatic"] {
-        model::build("t.urdf", &one_link(t, "1", "0.01"), &[("arm", "l1")], model::GRAVITY).unwrap();
+        model::build(
+            "t.urdf",
+            &one_link(t, "1", "0.01"),
+            &[("arm", "l1")],
+            model::GRAVITY,
+        )
+        .unwrap();
     }
 }
 
 #[test]
 fn prismatic_chain_dynamics_are_consistent() {
     // A prismatic joint along z carrying 1 kg against gravity: g = m g, M = m.
-    let m = model::build("t.urdf", &one_link("prismatic", "1", "0.01"), &[("arm", "l1")], model::GRAVITY).unwrap();
+    let m = model::build(
+        "t.urdf",
+        &one_link("prismatic", "1", "0.01"),
+        &[("arm", "l1")],
+        model::GRAVITY,
+    )
+    .unwrap();
     let c = &m.chains[0];
     let mut d = ChainData::new(c);
     assert!((model::gravity(c, &mut d, &[0.3])[0] - 9.81).abs() < 1e-12);

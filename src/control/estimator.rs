@@ -30,7 +30,9 @@ impl std::str::FromStr for EstimatorKind {
         match s {
             "spo" => Ok(EstimatorKind::Spo),
             "momentum" => Ok(EstimatorKind::Momentum),
-            _ => Err(format!("unknown estimator '{s}' (expected spo or momentum)")),
+            _ => Err(format!(
+                "unknown estimator '{s}' (expected spo or momentum)"
+            )),
         }
     }
 }

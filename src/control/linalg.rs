@@ -54,7 +54,11 @@ mod tests {
     fn matches_nalgebra() {
         let m = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
         let b = [1.0, -2.0, 0.5];
-        let expect = m.clone().cholesky().unwrap().solve(&DVector::from_column_slice(&b));
+        let expect = m
+            .clone()
+            .cholesky()
+            .unwrap()
+            .solve(&DVector::from_column_slice(&b));
         let mut a = m.clone();
         let mut x = b;
         assert!(cholesky_solve_in_place(&mut a, &mut x));

@@ -49,7 +49,9 @@ impl std::str::FromStr for Decoupling {
         match s {
             "model" => Ok(Decoupling::Model),
             "paper" => Ok(Decoupling::Paper),
-            _ => Err(format!("unknown decoupling '{s}' (expected model or paper)")),
+            _ => Err(format!(
+                "unknown decoupling '{s}' (expected model or paper)"
+            )),
         }
     }
 }
@@ -132,7 +134,12 @@ impl Validate for ControlParams {
         for (name, d) in &self.joint_design {
             check_design(&format!("{prefix}.joint_design.{name}"), d)?;
         }
-        check_range(&format!("{prefix}.wrench_damping"), self.wrench_damping, 0.0, 1e3)?;
+        check_range(
+            &format!("{prefix}.wrench_damping"),
+            self.wrench_damping,
+            0.0,
+            1e3,
+        )?;
         check_positive(&format!("{prefix}.momentum_gain"), self.momentum_gain)?;
         check_range(&format!("{prefix}.max_dt_s"), self.max_dt_s, 1e-6, 10.0)?;
         check_range(&format!("{prefix}.warmup_s"), self.warmup_s, 0.0, 100.0)?;
@@ -251,7 +258,10 @@ impl Controller {
         if let Some(c) = model.chains.iter().find(|c| c.nv() > MAX_JOINTS_PER_ARM) {
             return Err(ParamError::new(
                 format!("model.arms.{}", c.name),
-                format!("has {} joints; at most {MAX_JOINTS_PER_ARM} are supported", c.nv()),
+                format!(
+                    "has {} joints; at most {MAX_JOINTS_PER_ARM} are supported",
+                    c.nv()
+                ),
             ));
         }
         let names = model.joint_names();
@@ -263,7 +273,9 @@ impl Controller {
             let k = chain.nv();
             let estimator: Box<dyn TorqueEstimator> = match params.estimator {
                 EstimatorKind::Spo => Box::new(SpoEstimator),
-                EstimatorKind::Momentum => Box::new(MomentumObserver::new(chain, params.momentum_gain)),
+                EstimatorKind::Momentum => {
+                    Box::new(MomentumObserver::new(chain, params.momentum_gain))
+                }
             };
             arms.push(ArmState {
                 offset,
@@ -352,7 +364,11 @@ impl Controller {
 
     /// Replace the design of one joint (or of all, with `joint = None`) while running: the
     /// gains are re-derived by the design rule, the observer states are kept.
-    pub fn set_design(&mut self, joint: Option<&str>, design: JointDesign) -> Result<(), ParamError> {
+    pub fn set_design(
+        &mut self,
+        joint: Option<&str>,
+        design: JointDesign,
+    ) -> Result<(), ParamError> {
         let mut p = self.params.clone();
         match joint {
             None => {
@@ -378,7 +394,9 @@ impl Controller {
         for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
             arm.estimator = match kind {
                 EstimatorKind::Spo => Box::new(SpoEstimator),
-                EstimatorKind::Momentum => Box::new(MomentumObserver::new(chain, self.params.momentum_gain)),
+                EstimatorKind::Momentum => {
+                    Box::new(MomentumObserver::new(chain, self.params.momentum_gain))
+                }
             };
             let start = &self.out.tau_ext[arm.offset..arm.offset + chain.nv()];
             arm.estimator.reset(Some(start));
@@ -419,7 +437,11 @@ impl Controller {
                 let g = model::gravity(chain, &mut arm.data, &self.q_prev[o..o + k]);
                 for i in 0..k {
                     let lim = self.limits[o + i];
-                    out.effort[o + i] = if g[i].is_finite() { g[i].clamp(-lim, lim) } else { 0.0 };
+                    out.effort[o + i] = if g[i].is_finite() {
+                        g[i].clamp(-lim, lim)
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
@@ -476,7 +498,14 @@ impl Controller {
             self.t_valid_from = t + self.params.warmup_s;
         } else {
             for j in 0..n {
-                self.obs[j].advance(self.q_prev[j], q[j], self.u_bar[j], &self.gains[j], dt, self.max_substep);
+                self.obs[j].advance(
+                    self.q_prev[j],
+                    q[j],
+                    self.u_bar[j],
+                    &self.gains[j],
+                    dt,
+                    self.max_substep,
+                );
             }
             // A diverged observer (gains far from the design rule, a wild input) starts over
             // from the measurement rather than ever putting a NaN on the output.
@@ -518,7 +547,8 @@ impl Controller {
             match self.params.decoupling {
                 Decoupling::Model => {
                     arm.inertia.copy_from(model::crba(chain, &mut arm.data, qh));
-                    arm.bias.copy_from(model::bias(chain, &mut arm.data, qh, vh));
+                    arm.bias
+                        .copy_from(model::bias(chain, &mut arm.data, qh, vh));
                 }
                 Decoupling::Paper => {
                     arm.inertia.copy_from(&arm.a_nominal);
@@ -533,7 +563,11 @@ impl Controller {
                     tau += arm.inertia[(i, c)] * alpha_u[c];
                 }
                 let lim = self.limits[o + i];
-                let tau_c = if tau.is_finite() { tau.clamp(-lim, lim) } else { 0.0 };
+                let tau_c = if tau.is_finite() {
+                    tau.clamp(-lim, lim)
+                } else {
+                    0.0
+                };
                 clamped |= tau_c != tau;
                 out.effort[o + i] = tau_c;
             }

@@ -122,7 +122,10 @@ mod tests {
             let (sp, sdp, _) = m.eval(t + h);
             let (sm, sdm, _) = m.eval(t - h);
             assert!(((sp - sm) / (2.0 * h) - sd).abs() < 1e-6, "{m:?} ṡ at {t}");
-            assert!(((sdp - sdm) / (2.0 * h) - sdd).abs() < 1e-5, "{m:?} s̈ at {t}");
+            assert!(
+                ((sdp - sdm) / (2.0 * h) - sdd).abs() < 1e-5,
+                "{m:?} s̈ at {t}"
+            );
             assert!((-1e-12..=1.0 + 1e-12).contains(&s0));
         }
     }

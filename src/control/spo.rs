@@ -143,7 +143,15 @@ impl SpoState {
     /// the measurement interpolated linearly over the interval (first-order hold: the samples
     /// are of a continuous motion) and the control held (it was applied as a zero-order hold),
     /// by RK4 in sub-steps no longer than `max_substep`.
-    pub fn advance(&mut self, theta_prev: f64, theta: f64, u_bar: f64, g: &Gains, dt: f64, max_substep: f64) {
+    pub fn advance(
+        &mut self,
+        theta_prev: f64,
+        theta: f64,
+        u_bar: f64,
+        g: &Gains,
+        dt: f64,
+        max_substep: f64,
+    ) {
         let n = (dt / max_substep).ceil().clamp(1.0, 1000.0);
         let h = dt / n;
         let slope = (theta - theta_prev) / n;
@@ -193,7 +201,8 @@ pub fn control_law(x: &SpoState, theta: f64, d: &Desired, g: &Gains) -> f64 {
     let sigma = sat(r);
     let inside = if r.abs() <= 1.0 { 1.0 } else { 0.0 };
     let s = sliding_variable(x, theta, d, g);
-    (-g.k_switch * sat(s / g.eps) + (g.k2 + g.c * g.k1 - inside * g.k1 * g.k1 / g.eps0) * sigma
+    (-g.k_switch * sat(s / g.eps)
+        + (g.k2 + g.c * g.k1 - inside * g.k1 * g.k1 / g.eps0) * sigma
         + d.qdd
         - g.c * (x.x2 - d.qd)
         - x.psi(g))

@@ -35,7 +35,13 @@ impl WrenchSolver {
 
     /// Wrench of the environment on the end effector, in the end-effector frame whose world
     /// orientation is `rot`, from the external joint torque `tau`.
-    pub fn solve(&mut self, jac: &DMatrix<f64>, rot: &Matrix3<f64>, tau: &[f64], damping: f64) -> Wrench {
+    pub fn solve(
+        &mut self,
+        jac: &DMatrix<f64>,
+        rot: &Matrix3<f64>,
+        tau: &[f64],
+        damping: f64,
+    ) -> Wrench {
         let n = tau.len();
         // A tiny floor keeps the solve defined at an exact singularity with zero damping.
         let mu2 = (damping * damping).max(1e-12);

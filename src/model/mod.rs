@@ -160,6 +160,8 @@ pub struct ChainData {
     pub(crate) s: Vec<Vector6<f64>>,
     pub(crate) c: Vec<Vector6<f64>>,
     pub(crate) ia: Vec<Matrix6<f64>>,
+    /// Motion subspaces in the world frame (ABA).
+    pub(crate) s_world: Vec<Vector6<f64>>,
     pub(crate) pa: Vec<Vector6<f64>>,
     pub(crate) u_vec: Vec<Vector6<f64>>,
     pub(crate) d: Vec<f64>,
@@ -189,6 +191,7 @@ impl ChainData {
             s: chain.joints.iter().map(Joint::subspace).collect(),
             c: vec![Vector6::zeros(); n],
             ia: vec![Matrix6::zeros(); n],
+            s_world: vec![Vector6::zeros(); n],
             pa: vec![Vector6::zeros(); n],
             u_vec: vec![Vector6::zeros(); n],
             d: vec![0.0; n],

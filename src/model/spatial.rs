@@ -52,8 +52,8 @@ impl Pose {
     #[inline]
     pub fn compose(&self, other: &Pose) -> Pose {
         Pose {
-            rot: self.rot * other.rot,
-            trans: self.rot * other.trans + self.trans,
+            rot: mul3(&self.rot, &other.rot),
+            trans: mul3_vec(&self.rot, &other.trans) + self.trans,
         }
     }
 
@@ -68,14 +68,14 @@ impl Pose {
 
     #[inline]
     pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.rot * p + self.trans
+        mul3_vec(&self.rot, p) + self.trans
     }
 
     /// Motion vector given in b, expressed in a.
     #[inline]
     pub fn act_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
-        let w = self.rot * m.fixed_rows::<3>(0);
-        let v = self.rot * m.fixed_rows::<3>(3) + self.trans.cross(&w);
+        let w = mul3_vec(&self.rot, &m.fixed_rows::<3>(0).into());
+        let v = mul3_vec(&self.rot, &m.fixed_rows::<3>(3).into()) + self.trans.cross(&w);
         stack(&w, &v)
     }
 
@@ -84,15 +84,18 @@ impl Pose {
     pub fn inv_act_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
         let wa: Vector3<f64> = m.fixed_rows::<3>(0).into();
         let va: Vector3<f64> = m.fixed_rows::<3>(3).into();
-        let rt = self.rot.transpose();
-        stack(&(rt * wa), &(rt * (va - self.trans.cross(&wa))))
+        let r = &self.rot;
+        stack(
+            &mul3_tr_vec(r, &wa),
+            &mul3_tr_vec(r, &(va - self.trans.cross(&wa))),
+        )
     }
 
     /// Force vector (moment; force) given in b, expressed in a.
     #[inline]
     pub fn act_force(&self, f: &Vector6<f64>) -> Vector6<f64> {
-        let fl = self.rot * f.fixed_rows::<3>(3);
-        let n = self.rot * f.fixed_rows::<3>(0) + self.trans.cross(&fl);
+        let fl = mul3_vec(&self.rot, &f.fixed_rows::<3>(3).into());
+        let n = mul3_vec(&self.rot, &f.fixed_rows::<3>(0).into()) + self.trans.cross(&fl);
         stack(&n, &fl)
     }
 
@@ -101,8 +104,11 @@ impl Pose {
     pub fn inv_act_force(&self, f: &Vector6<f64>) -> Vector6<f64> {
         let na: Vector3<f64> = f.fixed_rows::<3>(0).into();
         let fa: Vector3<f64> = f.fixed_rows::<3>(3).into();
-        let rt = self.rot.transpose();
-        stack(&(rt * (na - self.trans.cross(&fa))), &(rt * fa))
+        let r = &self.rot;
+        stack(
+            &mul3_tr_vec(r, &(na - self.trans.cross(&fa))),
+            &mul3_tr_vec(r, &fa),
+        )
     }
 
     /// The 6×6 motion transform `bXa` (coordinates in a → coordinates in b).
@@ -115,6 +121,57 @@ impl Pose {
             .copy_from(&(-rt * skew(&self.trans)));
         x
     }
+}
+
+/// `a b` for 3×3 matrices, written out over the column-major storage: nalgebra's generic
+/// product does not always inline, and this is the inner loop of forward kinematics.
+#[inline]
+pub fn mul3(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    let (a, b) = (a.as_slice(), b.as_slice());
+    let mut out = [0.0; 9];
+    for c in 0..3 {
+        for r in 0..3 {
+            out[3 * c + r] = a[r] * b[3 * c] + a[3 + r] * b[3 * c + 1] + a[6 + r] * b[3 * c + 2];
+        }
+    }
+    Matrix3::from_column_slice(&out)
+}
+
+/// `a v` for a 3×3 matrix, written out.
+#[inline]
+pub fn mul3_vec(a: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    let a = a.as_slice();
+    Vector3::new(
+        a[0] * v.x + a[3] * v.y + a[6] * v.z,
+        a[1] * v.x + a[4] * v.y + a[7] * v.z,
+        a[2] * v.x + a[5] * v.y + a[8] * v.z,
+    )
+}
+
+/// `aᵀ v` for a 3×3 matrix, written out.
+#[inline]
+pub fn mul3_tr_vec(a: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    let a = a.as_slice();
+    Vector3::new(
+        a[0] * v.x + a[1] * v.y + a[2] * v.z,
+        a[3] * v.x + a[4] * v.y + a[5] * v.z,
+        a[6] * v.x + a[7] * v.y + a[8] * v.z,
+    )
+}
+
+/// `m v` for a 6×6 matrix, written out over the column-major storage (vectorises).
+#[inline]
+pub fn mul6_vec(m: &Matrix6<f64>, v: &Vector6<f64>) -> Vector6<f64> {
+    let a = m.as_slice();
+    let mut out = [0.0; 6];
+    for c in 0..6 {
+        let x = v[c];
+        let col = &a[6 * c..6 * c + 6];
+        for r in 0..6 {
+            out[r] += col[r] * x;
+        }
+    }
+    Vector6::from(out)
 }
 
 #[inline]
@@ -179,7 +236,7 @@ impl Inertia {
         Inertia {
             mass: self.mass,
             com: a_m_b.act_point(&self.com),
-            inertia_com: a_m_b.rot * self.inertia_com * a_m_b.rot.transpose(),
+            inertia_com: mul3(&mul3(&a_m_b.rot, &self.inertia_com), &a_m_b.rot.transpose()),
         }
     }
 
@@ -201,18 +258,30 @@ impl Inertia {
         }
     }
 
-    /// The 6×6 matrix form `[Ic + m cx cxᵀ, m cx; m cxᵀ, m 1]`.
+    /// The 6×6 matrix form `[Ic + m cx cxᵀ, m cx; m cxᵀ, m 1]`, filled entry by entry
+    /// (`cx cxᵀ = (c·c) 1 − c cᵀ`): it is built for every body in every ABA call.
+    #[inline]
     pub fn matrix(&self) -> Matrix6<f64> {
-        let cx = skew(&self.com);
-        let mut m = Matrix6::zeros();
-        m.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(self.inertia_com + self.mass * cx * cx.transpose()));
-        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&(self.mass * cx));
-        m.fixed_view_mut::<3, 3>(3, 0)
-            .copy_from(&(self.mass * cx.transpose()));
-        m.fixed_view_mut::<3, 3>(3, 3)
-            .copy_from(&(Matrix3::identity() * self.mass));
-        m
+        let (m, c, ic) = (self.mass, &self.com, &self.inertia_com);
+        let cc = c.dot(c);
+        let mut out = Matrix6::zeros();
+        for col in 0..3 {
+            for row in 0..3 {
+                let diag = if row == col { cc } else { 0.0 };
+                out[(row, col)] = ic[(row, col)] + m * (diag - c[row] * c[col]);
+            }
+            out[(col + 3, col + 3)] = m;
+        }
+        let (mx, my, mz) = (m * c.x, m * c.y, m * c.z);
+        // Upper right m [c]×, lower left its transpose.
+        let mcx = [[0.0, -mz, my], [mz, 0.0, -mx], [-my, mx, 0.0]];
+        for (row, r) in mcx.iter().enumerate() {
+            for (col, x) in r.iter().enumerate() {
+                out[(row, col + 3)] = *x;
+                out[(col + 3, row)] = *x;
+            }
+        }
+        out
     }
 }
 

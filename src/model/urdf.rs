@@ -14,7 +14,11 @@ use std::path::Path;
 pub type ArmSpec<'a> = (&'a str, &'a str);
 
 /// Read and build a model from a URDF file.
-pub fn load_file(path: &Path, arms: &[ArmSpec], gravity: Vector3<f64>) -> Result<Model, ModelError> {
+pub fn load_file(
+    path: &Path,
+    arms: &[ArmSpec],
+    gravity: Vector3<f64>,
+) -> Result<Model, ModelError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
         file: file.clone(),
@@ -78,7 +82,10 @@ pub fn build(
         let mut link = *tip;
         while let Some(j) = parent_joint.get(link) {
             if path.len() > robot.joints.len() {
-                return Err(err(format!("link '{link}'"), "lies on a kinematic loop".into()));
+                return Err(err(
+                    format!("link '{link}'"),
+                    "lies on a kinematic loop".into(),
+                ));
             }
             path.push(*j);
             link = j.parent.link.as_str();
@@ -90,7 +97,11 @@ pub fn build(
     // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
     for (i, a) in chains.iter().enumerate() {
         for b in &chains[i + 1..] {
-            if let Some(j) = a.joints.iter().find(|j| b.joints.iter().any(|k| k.name == j.name)) {
+            if let Some(j) = a
+                .joints
+                .iter()
+                .find(|j| b.joints.iter().any(|k| k.name == j.name))
+            {
                 return Err(err(
                     format!("joint '{}'", j.name),
                     format!("belongs to both arms '{}' and '{}'", a.name, b.name),
@@ -127,7 +138,12 @@ fn build_chain(
     for j in path {
         let origin = Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
         let where_ = format!("joint '{}'", j.name);
-        if !origin.trans.iter().chain(origin.rot.iter()).all(|x| x.is_finite()) {
+        if !origin
+            .trans
+            .iter()
+            .chain(origin.rot.iter())
+            .all(|x| x.is_finite())
+        {
             return Err(err(where_, "<origin> is not finite".into()));
         }
         let child = links[j.child.link.as_str()];
@@ -157,7 +173,10 @@ fn build_chain(
                 let a = Vector3::from(j.axis.xyz.0);
                 let n = a.norm();
                 if !n.is_finite() || n < 1e-9 {
-                    return Err(err(where_, "<axis xyz> must be a non-zero finite vector".into()));
+                    return Err(err(
+                        where_,
+                        "<axis xyz> must be a non-zero finite vector".into(),
+                    ));
                 }
                 let continuous = j.joint_type == urdf_rs::JointType::Continuous;
                 let lim = &j.limit;
@@ -219,7 +238,9 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
     let i = &link.inertial;
     let m = i.mass.value;
     let t = &i.inertia;
-    let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
     if !m.is_finite() || !tensor.iter().all(|x| x.is_finite()) {
         return Err(err("mass and inertia must be finite".into()));
     }

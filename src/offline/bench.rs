@@ -99,7 +99,8 @@ pub fn run_all() -> Result<BenchResult, String> {
     // Measurements of a real run, replayed into the controller.
     let (mut world, _) = super::closed_loop::build(&setup, &Default::default())?;
     let mut meas = Vec::new();
-    let mut ctl = Controller::new(setup.model.clone(), setup.control.clone()).map_err(|e| e.to_string())?;
+    let mut ctl =
+        Controller::new(setup.model.clone(), setup.control.clone()).map_err(|e| e.to_string())?;
     for _ in 0..10_000 {
         let q = world.measured_positions().to_vec();
         let out = ctl.update(world.time(), &q).map_err(|e| e.to_string())?;
@@ -130,6 +131,10 @@ pub fn run_all() -> Result<BenchResult, String> {
         control_update_ns,
         control_update_momentum_ns,
         cpu: cpu_name(),
-        profile: if cfg!(debug_assertions) { "debug" } else { "release" },
+        profile: if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
     })
 }

@@ -13,7 +13,11 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
-#[command(name = "smcspo", version, about = "SMCSPO sensorless reaction-force estimation: offline tool")]
+#[command(
+    name = "smcspo",
+    version,
+    about = "SMCSPO sensorless reaction-force estimation: offline tool"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -130,7 +134,13 @@ pub fn main() -> i32 {
 
 fn run(cmd: Command) -> Result<(), String> {
     match cmd {
-        Command::Model { urdf, q, v, arms, json: _ } => {
+        Command::Model {
+            urdf,
+            q,
+            v,
+            arms,
+            json: _,
+        } => {
             let out = model_json(&urdf, &arms, q.as_deref(), v.as_deref())?;
             println!("{out}");
             Ok(())
@@ -165,7 +175,10 @@ fn run(cmd: Command) -> Result<(), String> {
                     eprintln!("wrote {}", p.display());
                 }
             }
-            println!("{}", serde_json::to_string(&rep.metrics).map_err(|e| e.to_string())?);
+            println!(
+                "{}",
+                serde_json::to_string(&rep.metrics).map_err(|e| e.to_string())?
+            );
             Ok(())
         }
         Command::Table { out, params } => {
@@ -185,7 +198,10 @@ fn run(cmd: Command) -> Result<(), String> {
             if json {
                 println!("{}", serde_json::to_string(&b).map_err(|e| e.to_string())?);
             } else {
-                println!("{}", serde_json::to_string_pretty(&b).map_err(|e| e.to_string())?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&b).map_err(|e| e.to_string())?
+                );
             }
             Ok(())
         }
@@ -278,7 +294,12 @@ fn parse_vector(what: &str, s: Option<&str>, n: usize) -> Result<Vec<f64>, Strin
 }
 
 /// The JSON of `smcspo model`.
-pub fn model_json(urdf: &Path, arms: &str, q: Option<&str>, v: Option<&str>) -> Result<String, String> {
+pub fn model_json(
+    urdf: &Path,
+    arms: &str,
+    q: Option<&str>,
+    v: Option<&str>,
+) -> Result<String, String> {
     let pairs: Vec<(String, String)> = arms
         .split(',')
         .map(|p| {
@@ -287,7 +308,10 @@ pub fn model_json(urdf: &Path, arms: &str, q: Option<&str>, v: Option<&str>) -> 
                 .ok_or_else(|| format!("--arms: '{p}' is not NAME:TIP_LINK"))
         })
         .collect::<Result<_, _>>()?;
-    let spec: Vec<(&str, &str)> = pairs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let spec: Vec<(&str, &str)> = pairs
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     let m = model::load_file(urdf, &spec, model::GRAVITY).map_err(|e| e.to_string())?;
     let n = m.nv();
     let q = parse_vector("q", q, n)?;
@@ -306,10 +330,14 @@ pub fn model_json(urdf: &Path, arms: &str, q: Option<&str>, v: Option<&str>) -> 
         arms.push(ArmJson {
             name: chain.name.clone(),
             joints: chain.joint_names().map(str::to_string).collect(),
-            mass_matrix: (0..k).map(|r| (0..k).map(|c| mm[(r, c)]).collect()).collect(),
+            mass_matrix: (0..k)
+                .map(|r| (0..k).map(|c| mm[(r, c)]).collect())
+                .collect(),
             gravity: g.iter().copied().collect(),
             bias: h.iter().copied().collect(),
-            jacobian: (0..6).map(|r| (0..k).map(|c| j[(r, c)]).collect()).collect(),
+            jacobian: (0..6)
+                .map(|r| (0..k).map(|c| j[(r, c)]).collect())
+                .collect(),
             ee_position: [p.x, p.y, p.z],
         });
         o += k;

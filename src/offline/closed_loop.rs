@@ -69,7 +69,10 @@ pub fn sample(world: &World, out: &ControlOutput, q_meas: &[f64]) -> Sample {
             .map(|a| planar(a.wrench_ee.force.into(), a.wrench_ee.torque.into()))
             .collect(),
         wrench_est: out.wrench.iter().map(planar_est).collect(),
-        external_active: truth.arms.iter().any(|a| a.external_active || a.contact_active),
+        external_active: truth
+            .arms
+            .iter()
+            .any(|a| a.external_active || a.contact_active),
     }
 }
 
@@ -84,7 +87,9 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     let mut q_meas = vec![0.0; world.positions().len()];
     for _ in 0..=cycles {
         q_meas.copy_from_slice(world.measured_positions());
-        let out = ctl.update(world.time(), &q_meas).map_err(|e| e.to_string())?;
+        let out = ctl
+            .update(world.time(), &q_meas)
+            .map_err(|e| e.to_string())?;
         world.set_command(&out.effort).map_err(|e| e.to_string())?;
         samples.push(sample(&world, out, &q_meas));
         for _ in 0..steps_per_cycle {

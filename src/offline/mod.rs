@@ -1,4 +1,4 @@
-pub mod report;
-pub mod closed_loop;
 pub mod bench;
 pub mod cli;
+pub mod closed_loop;
+pub mod report;

@@ -7,8 +7,8 @@ use super::args::RosArgs;
 use super::joint_input::{joint_order, JointInput};
 use super::logging::RateLimited;
 use super::msgs::{
-    time_from_secs_f64, time_to_secs_f64, Float64MultiArray, Header, JointState, StringMsg, Time, Trigger,
-    TriggerResponse, Vector3, Wrench, WrenchStamped,
+    time_from_secs_f64, time_to_secs_f64, Float64MultiArray, Header, JointState, StringMsg, Time,
+    Trigger, TriggerResponse, Vector3, Wrench, WrenchStamped,
 };
 use super::node::RosNode;
 use super::params::{ParamDecls, ParamValues};
@@ -43,15 +43,39 @@ fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> Param
     let urdf = scenario::default_urdf().display().to_string();
     let ctl = scenario::default_control_params().display().to_string();
     ParamDecls::new()
-        .string("robot_description_file", &urdf, "URDF file; empty: take /robot_description")
-        .string_array("arms", &["left:left_ee", "right:right_ee"], "arms as NAME:TIP_LINK")
-        .string_array("joints", &[], "order of joint_effort (default: model order)")
-        .string("control_params_file", &ctl, "YAML with the control: section")
-        .string("scenario", "IV", "paper case I..IV whose reference to follow")
+        .string(
+            "robot_description_file",
+            &urdf,
+            "URDF file; empty: take /robot_description",
+        )
+        .string_array(
+            "arms",
+            &["left:left_ee", "right:right_ee"],
+            "arms as NAME:TIP_LINK",
+        )
+        .string_array(
+            "joints",
+            &[],
+            "order of joint_effort (default: model order)",
+        )
+        .string(
+            "control_params_file",
+            &ctl,
+            "YAML with the control: section",
+        )
+        .string(
+            "scenario",
+            "IV",
+            "paper case I..IV whose reference to follow",
+        )
         .string("decoupling", control.decoupling.as_str(), "model | paper")
         .string("estimator", control.estimator.as_str(), "spo | momentum")
         .live()
-        .double("lambda_d", design.lambda_d, "observer bandwidth λd (rad/s), all joints")
+        .double(
+            "lambda_d",
+            design.lambda_d,
+            "observer bandwidth λd (rad/s), all joints",
+        )
         .live()
         .range_f64(1.0, 1e4)
         .double("eps0", design.eps0, "observer boundary layer ε0 (rad)")
@@ -60,7 +84,11 @@ fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> Param
         .double("eps", design.eps, "controller boundary layer ε (rad/s)")
         .live()
         .range_f64(1e-6, 1e3)
-        .double("state_timeout", 0.05, "no valid joint_states for this long (s): safe command")
+        .double(
+            "state_timeout",
+            0.05,
+            "no valid joint_states for this long (s): safe command",
+        )
         .range_f64(1e-3, 10.0)
         .string("safe_command", "gravity", "while stale: zero | gravity")
 }
@@ -69,25 +97,48 @@ fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> Param
 pub async fn run(args: RosArgs) -> Result<(), String> {
     let names = args.resolver(NODE_NAME, "/").map_err(|e| e.to_string())?;
     let fqn = names.fully_qualified_node_name();
-    let ctl_file = pre_param(&args, &fqn, "control_params_file", &scenario::default_control_params().display().to_string())?;
+    let ctl_file = pre_param(
+        &args,
+        &fqn,
+        "control_params_file",
+        &scenario::default_control_params().display().to_string(),
+    )?;
     let base: crate::control::ControlParams =
-        crate::params::load_section(std::path::Path::new(&ctl_file), "control").map_err(|e| e.to_string())?;
+        crate::params::load_section(std::path::Path::new(&ctl_file), "control")
+            .map_err(|e| e.to_string())?;
     let hook = Box::new(|name: &str, v: &ParameterValue| -> Result<(), String> {
         match (name, v) {
             ("estimator", ParameterValue::String(s)) => s.parse::<EstimatorKind>().map(|_| ()),
             _ => Ok(()),
         }
     });
-    let mut node = RosNode::new(&args, NODE_NAME, "/", decls(&base.design, &base), Some(hook)).map_err(|e| e.to_string())?;
+    let mut node = RosNode::new(
+        &args,
+        NODE_NAME,
+        "/",
+        decls(&base.design, &base),
+        Some(hook),
+    )
+    .map_err(|e| e.to_string())?;
     let p = node.params().clone();
     let get_s = |n: &str| p.str(n).map(str::to_string).map_err(|e| e.to_string());
-    let case: Case = get_s("scenario")?.parse().map_err(|e: crate::params::ParamError| format!("parameter 'scenario': {}", e.reason))?;
-    let decoupling: Decoupling = get_s("decoupling")?.parse().map_err(|e| format!("parameter 'decoupling': {e}"))?;
-    let estimator: EstimatorKind = get_s("estimator")?.parse().map_err(|e| format!("parameter 'estimator': {e}"))?;
+    let case: Case = get_s("scenario")?
+        .parse()
+        .map_err(|e: crate::params::ParamError| format!("parameter 'scenario': {}", e.reason))?;
+    let decoupling: Decoupling = get_s("decoupling")?
+        .parse()
+        .map_err(|e| format!("parameter 'decoupling': {e}"))?;
+    let estimator: EstimatorKind = get_s("estimator")?
+        .parse()
+        .map_err(|e| format!("parameter 'estimator': {e}"))?;
     let safe_gravity = match get_s("safe_command")?.as_str() {
         "gravity" => true,
         "zero" => false,
-        other => return Err(format!("parameter 'safe_command': '{other}' is not zero or gravity")),
+        other => {
+            return Err(format!(
+                "parameter 'safe_command': '{other}' is not zero or gravity"
+            ))
+        }
     };
     let state_timeout = Duration::from_secs_f64(p.f64("state_timeout").map_err(|e| e.to_string())?);
 
@@ -101,8 +152,10 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         j if j.is_empty() => model_joints.clone(),
         j => j.to_vec(),
     };
-    let order = joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
-    let scen = scenario::load_scenario(&scenario::scenario_file(case)).map_err(|e| e.to_string())?;
+    let order =
+        joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
+    let scen =
+        scenario::load_scenario(&scenario::scenario_file(case)).map_err(|e| e.to_string())?;
     let mut cp = scenario::control_params(&model, std::path::Path::new(&ctl_file), &scen)?;
     cp.decoupling = decoupling;
     cp.estimator = estimator;
@@ -111,19 +164,34 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     cp.design.eps = p.f64("eps").map_err(|e| e.to_string())?;
     let mut ctl = Controller::new(model.clone(), cp).map_err(|e| e.to_string())?;
 
-    let effort_pub = node.create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER).map_err(|e| e.to_string())?;
+    let effort_pub = node
+        .create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER)
+        .map_err(|e| e.to_string())?;
     let mut wrench_pubs = Vec::new();
     for c in &model.chains {
         wrench_pubs.push(
-            node.create_publisher::<WrenchStamped>(&format!("{}_arm/reaction_wrench", c.name), qos::PUBLISHER)
-                .map_err(|e| e.to_string())?,
+            node.create_publisher::<WrenchStamped>(
+                &format!("{}_arm/reaction_wrench", c.name),
+                qos::PUBLISHER,
+            )
+            .map_err(|e| e.to_string())?,
         );
     }
-    let ext_pub = node.create_publisher::<JointState>("external_torque", qos::PUBLISHER).map_err(|e| e.to_string())?;
-    let des_pub = node.create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?;
-    let est_pub = node.create_publisher::<JointState>("~/estimated_joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?;
-    let js_sub = node.create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION).map_err(|e| e.to_string())?;
-    let reset_srv = node.create_service::<Trigger>("~/reset").map_err(|e| e.to_string())?;
+    let ext_pub = node
+        .create_publisher::<JointState>("external_torque", qos::PUBLISHER)
+        .map_err(|e| e.to_string())?;
+    let des_pub = node
+        .create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER)
+        .map_err(|e| e.to_string())?;
+    let est_pub = node
+        .create_publisher::<JointState>("~/estimated_joint_states", qos::PUBLISHER)
+        .map_err(|e| e.to_string())?;
+    let js_sub = node
+        .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
+        .map_err(|e| e.to_string())?;
+    let reset_srv = node
+        .create_service::<Trigger>("~/reset")
+        .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
     log::info!(
         "{fqn} ready on domain {}: case {case}, {} decoupling, {} estimator, joints [{}]",
@@ -257,7 +325,15 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
             }
         }
     }
-    drop((effort_pub, wrench_pubs, ext_pub, des_pub, est_pub, js_sub, reset_srv));
+    drop((
+        effort_pub,
+        wrench_pubs,
+        ext_pub,
+        des_pub,
+        est_pub,
+        js_sub,
+        reset_srv,
+    ));
     node.shutdown();
     Ok(())
 }
@@ -271,7 +347,9 @@ fn apply_live(ctl: &mut Controller, p: &ParamValues) {
         d.eps = e;
         if d != ctl.params().design {
             match ctl.set_design(None, d) {
-                Ok(()) => log::info!("design changed: λd = {l}, ε0 = {e0}, ε = {e}; gains re-derived (eq 27)"),
+                Ok(()) => log::info!(
+                    "design changed: λd = {l}, ε0 = {e0}, ε = {e}; gains re-derived (eq 27)"
+                ),
                 Err(e) => log::warn!("design change refused: {e}"),
             }
         }
@@ -310,7 +388,8 @@ async fn load_model(
     loop {
         match stream.next().await {
             Some(Ok((m, _))) => {
-                return model::build("/robot_description", &m.data, &spec, model::GRAVITY).map_err(|e| e.to_string())
+                return model::build("/robot_description", &m.data, &spec, model::GRAVITY)
+                    .map_err(|e| e.to_string())
             }
             Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
             None => return Err("/robot_description: subscription ended".into()),
@@ -338,7 +417,12 @@ pub fn joint_state(
     }
 }
 
-pub fn wrench_stamped(stamp: Time, frame: &str, force: [f64; 3], torque: [f64; 3]) -> WrenchStamped {
+pub fn wrench_stamped(
+    stamp: Time,
+    frame: &str,
+    force: [f64; 3],
+    torque: [f64; 3],
+) -> WrenchStamped {
     WrenchStamped {
         header: Header {
             stamp,

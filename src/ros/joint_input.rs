@@ -196,10 +196,12 @@ mod tests {
     fn reorders_and_ignores_other_robots() {
         let mut ji = JointInput::new(names());
         let mut out = [0.0; 3];
-        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 3.0, 1.0, 2.0]), &mut out).unwrap();
+        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 3.0, 1.0, 2.0]), &mut out)
+            .unwrap();
         assert_eq!(out, [1.0, 2.0, 3.0]);
         // the same layout again uses the cached order
-        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 6.0, 4.0, 5.0]), &mut out).unwrap();
+        ji.positions(&msg(&["x", "c", "a", "b"], &[9.0, 6.0, 4.0, 5.0]), &mut out)
+            .unwrap();
         assert_eq!(out, [4.0, 5.0, 6.0]);
     }
 
@@ -212,7 +214,10 @@ mod tests {
             (msg(&["a", "b", "c"], &[1.0, 2.0]), "position has 2"),
             (msg(&["a", "b", "b"], &[1.0, 2.0, 3.0]), "'b' appears"),
             (msg(&["a", "b"], &[1.0, 2.0]), "'c' of the model is missing"),
-            (msg(&["a", "b", "c"], &[1.0, f64::NAN, 3.0]), "position of joint 'b'"),
+            (
+                msg(&["a", "b", "c"], &[1.0, f64::NAN, 3.0]),
+                "position of joint 'b'",
+            ),
         ];
         for (m, want) in cases {
             let e = ji.positions(&m, &mut out).unwrap_err().to_string();
@@ -221,7 +226,11 @@ mod tests {
         }
         let mut m = msg(&["a", "b", "c"], &[1.0, 2.0, 3.0]);
         m.velocity = vec![0.0, f64::INFINITY, 0.0];
-        assert!(ji.positions(&m, &mut out).unwrap_err().to_string().contains("velocity"));
+        assert!(ji
+            .positions(&m, &mut out)
+            .unwrap_err()
+            .to_string()
+            .contains("velocity"));
         m.velocity = vec![0.0];
         assert!(ji.positions(&m, &mut out).is_err());
         m.velocity.clear();
@@ -239,7 +248,9 @@ mod tests {
         let e = command_to_model(&[1.0, f64::NAN, 2.0], &order, &n, &mut out).unwrap_err();
         assert!(e.to_string().contains("'a'"));
         assert!(joint_order(&["a".into(), "a".into(), "b".into()], &n).is_err());
-        assert!(joint_order(&["a".into(), "b".into()], &n).unwrap_err().contains("'c'"));
+        assert!(joint_order(&["a".into(), "b".into()], &n)
+            .unwrap_err()
+            .contains("'c'"));
         assert!(joint_order(&["a".into(), "b".into(), "z".into()], &n).is_err());
     }
 }

@@ -4,7 +4,7 @@
 //!   `--log-level target:=LEVEL` sets a level for a `log` target prefix
 //!   (`rustdds`, `ros2_client`, `smcspo::ros`; `.` may stand for `::`).
 //! - `rustdds`/`ros2_client`/`mio` are chatty at info (every topic creation,
-//!   every parameter request), so they are capped at warn unless named.
+//!   every parameter request), so they are capped at error unless named.
 //! - Records from our own code are also published on `/rosout` once a node
 //!   exists ([`attach_rosout`]); records of the middleware are not, and a
 //!   thread-local guard stops recursion (publishing logs through RustDDS).
@@ -21,7 +21,7 @@ use ros2_client::{builtin_interfaces::Time, log::LogLevel, rosout::RosoutRaw, No
 
 use super::args::RosArgs;
 
-/// Targets capped at warn unless a `--log-level target:=...` names them.
+/// Targets capped at error unless a `--log-level target:=...` names them.
 const QUIET_TARGETS: &[&str] = &["rustdds", "ros2_client", "mio", "polling", "async_io"];
 
 /// Logging configuration derived from `--ros-args`.
@@ -49,7 +49,7 @@ impl LogConfig {
     }
 
     /// Level for a target: the longest configured prefix, else the default,
-    /// capped at warn for the middleware crates.
+    /// capped at error for the middleware crates.
     pub fn level_for(&self, target: &str) -> LevelFilter {
         let matches = |p: &str| {
             target == p
@@ -65,8 +65,15 @@ impl LogConfig {
         {
             return *l;
         }
+        // RustDDS reports every socket it cannot leave at exit (loopback has no multicast) as
+        // an error; nothing a user can act on.
+        if matches("rustdds::network::udp_listener") {
+            return LevelFilter::Off;
+        }
+        // The middleware warns about peers that leave first (no locators left), which is the
+        // normal end of a run: show its errors only, unless asked for more.
         if QUIET_TARGETS.iter().any(|p| matches(p)) {
-            return self.default_level.min(LevelFilter::Warn);
+            return self.default_level.min(LevelFilter::Error);
         }
         self.default_level
     }
@@ -297,9 +304,9 @@ mod tests {
         assert_eq!(c.level_for("smcspo::control"), LevelFilter::Debug);
         assert_eq!(c.level_for("smcspo::ros::args"), LevelFilter::Error);
         assert_eq!(c.level_for("smcspo::rosx"), LevelFilter::Debug);
-        assert_eq!(c.level_for("rustdds::rtps"), LevelFilter::Warn);
+        assert_eq!(c.level_for("rustdds::rtps"), LevelFilter::Error);
         assert_eq!(c.level_for("rustdds::discovery::x"), LevelFilter::Info);
-        assert_eq!(c.level_for("ros2_client::node"), LevelFilter::Warn);
+        assert_eq!(c.level_for("ros2_client::node"), LevelFilter::Error);
         assert_eq!(c.max_level(), LevelFilter::Debug);
         let c =
             LogConfig::from_args(&RosArgs::parse(["--ros-args", "--log-level", "error"]).unwrap());

@@ -6,7 +6,9 @@ use super::args::RosArgs;
 use super::controller_node::{joint_state, stamp, wrench_stamped};
 use super::joint_input::{command_to_model, joint_order};
 use super::logging::RateLimited;
-use super::msgs::{Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse, WrenchStamped};
+use super::msgs::{
+    Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse, WrenchStamped,
+};
 use super::node::RosNode;
 use super::params::{ParamDecls, ParamValues};
 use super::qos;
@@ -30,21 +32,45 @@ fn decls() -> ParamDecls {
             &scenario::default_urdf().display().to_string(),
             "URDF file; empty: take /robot_description",
         )
-        .string_array("arms", &["left:left_ee", "right:right_ee"], "arms as NAME:TIP_LINK")
-        .string_array("joints", &[], "order of joint_effort (default: model order)")
+        .string_array(
+            "arms",
+            &["left:left_ee", "right:right_ee"],
+            "arms as NAME:TIP_LINK",
+        )
+        .string_array(
+            "joints",
+            &[],
+            "order of joint_effort (default: model order)",
+        )
         .string(
             "sim_params_file",
             &scenario::default_sim_params().display().to_string(),
             "YAML with the sim: section",
         )
-        .string("scenario", "IV", "paper case I..IV (contact, external force)")
+        .string(
+            "scenario",
+            "IV",
+            "paper case I..IV (contact, external force)",
+        )
         .string("mode", "realtime", "realtime | lockstep")
         .double("rate_hz", 1000.0, "joint_states rate in real time (Hz)")
         .range_f64(1.0, 10000.0)
-        .double("command_timeout", 0.1, "hold the last effort this long (s), then zero")
+        .double(
+            "command_timeout",
+            0.1,
+            "hold the last effort this long (s), then zero",
+        )
         .range_f64(1e-3, 60.0)
-        .bool("noise", true, "encoder noise on joint_states (the sim file's amplitude, hold, seed)")
-        .string("stats_file", "", "write round-trip statistics (JSON) here at shutdown")
+        .bool(
+            "noise",
+            true,
+            "encoder noise on joint_states (the sim file's amplitude, hold, seed)",
+        )
+        .string(
+            "stats_file",
+            "",
+            "write round-trip statistics (JSON) here at shutdown",
+        )
 }
 
 /// Round trip from publishing `joint_states` to receiving the effort command.
@@ -116,16 +142,36 @@ impl Publishers {
         let mut ok = self.clock.publish(Clock { clock: st }).is_ok();
         ok &= self
             .js
-            .publish(joint_state(st, names, w.measured_positions(), w.velocities(), &truth.applied_effort))
+            .publish(joint_state(
+                st,
+                names,
+                w.measured_positions(),
+                w.velocities(),
+                &truth.applied_effort,
+            ))
             .is_ok();
         ok &= self
             .truth_js
-            .publish(joint_state(st, names, w.positions(), w.velocities(), &truth.applied_effort))
+            .publish(joint_state(
+                st,
+                names,
+                w.positions(),
+                w.velocities(),
+                &truth.applied_effort,
+            ))
             .is_ok();
-        ok &= self.ext.publish(joint_state(st, names, &[], &[], &truth.external_torque)).is_ok();
+        ok &= self
+            .ext
+            .publish(joint_state(st, names, &[], &[], &truth.external_torque))
+            .is_ok();
         for ((p, a), tip) in self.wrench.iter().zip(&truth.arms).zip(tips) {
             ok &= p
-                .publish(wrench_stamped(st, tip, a.wrench_ee.force.into(), a.wrench_ee.torque.into()))
+                .publish(wrench_stamped(
+                    st,
+                    tip,
+                    a.wrench_ee.force.into(),
+                    a.wrench_ee.torque.into(),
+                ))
                 .is_ok();
         }
         ok
@@ -144,7 +190,10 @@ fn arms_of(p: &ParamValues) -> Result<Vec<(String, String)>, String> {
         .collect()
 }
 
-async fn model_from(p: &ParamValues, desc: &ros2_client::Subscription<StringMsg>) -> Result<Model, String> {
+async fn model_from(
+    p: &ParamValues,
+    desc: &ros2_client::Subscription<StringMsg>,
+) -> Result<Model, String> {
     let arms = arms_of(p)?;
     let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     let file = p.str("robot_description_file").map_err(|e| e.to_string())?;
@@ -158,7 +207,8 @@ async fn model_from(p: &ParamValues, desc: &ros2_client::Subscription<StringMsg>
     loop {
         match stream.next().await {
             Some(Ok((m, _))) => {
-                return model::build("/robot_description", &m.data, &spec, model::GRAVITY).map_err(|e| e.to_string())
+                return model::build("/robot_description", &m.data, &spec, model::GRAVITY)
+                    .map_err(|e| e.to_string())
             }
             Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
             None => return Err("/robot_description: subscription ended".into()),
@@ -178,7 +228,11 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let lockstep = match s("mode")?.as_str() {
         "lockstep" => true,
         "realtime" => false,
-        other => return Err(format!("parameter 'mode': '{other}' is not realtime or lockstep")),
+        other => {
+            return Err(format!(
+                "parameter 'mode': '{other}' is not realtime or lockstep"
+            ))
+        }
     };
     let rate_hz = f("rate_hz")?;
     let command_timeout = Duration::from_secs_f64(f("command_timeout")?);
@@ -204,21 +258,34 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut wrench = Vec::new();
     for c in &model.chains {
         wrench.push(
-            node.create_publisher::<WrenchStamped>(&format!("sim/{}_arm/contact_wrench", c.name), qos::PUBLISHER)
-                .map_err(|e| e.to_string())?,
+            node.create_publisher::<WrenchStamped>(
+                &format!("sim/{}_arm/contact_wrench", c.name),
+                qos::PUBLISHER,
+            )
+            .map_err(|e| e.to_string())?,
         );
     }
     let pubs = Publishers {
-        js: node.create_publisher("joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?,
-        truth_js: node.create_publisher("sim/true_joint_states", qos::PUBLISHER).map_err(|e| e.to_string())?,
-        clock: node.create_publisher("/clock", qos::CLOCK_PUBLISHER).map_err(|e| e.to_string())?,
+        js: node
+            .create_publisher("joint_states", qos::PUBLISHER)
+            .map_err(|e| e.to_string())?,
+        truth_js: node
+            .create_publisher("sim/true_joint_states", qos::PUBLISHER)
+            .map_err(|e| e.to_string())?,
+        clock: node
+            .create_publisher("/clock", qos::CLOCK_PUBLISHER)
+            .map_err(|e| e.to_string())?,
         wrench,
-        ext: node.create_publisher("sim/external_torque", qos::PUBLISHER).map_err(|e| e.to_string())?,
+        ext: node
+            .create_publisher("sim/external_torque", qos::PUBLISHER)
+            .map_err(|e| e.to_string())?,
     };
     let cmd_sub = node
         .create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let reset_srv = node.create_service::<Trigger>("~/reset").map_err(|e| e.to_string())?;
+    let reset_srv = node
+        .create_service::<Trigger>("~/reset")
+        .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
     log::info!(
         "{} ready on domain {}: case {case}, {} at {rate_hz} Hz ({} physics steps of {} s per publish)",
@@ -243,7 +310,11 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut answered = true;
     let mut frozen = false;
     let period = Duration::from_secs_f64(1.0 / rate_hz);
-    let mut ticker = tokio::time::interval(if lockstep { Duration::from_millis(100) } else { period });
+    let mut ticker = tokio::time::interval(if lockstep {
+        Duration::from_millis(100)
+    } else {
+        period
+    });
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let started = Instant::now();
     pubs.publish(&world, &names, &tips);
