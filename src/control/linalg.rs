@@ -3,44 +3,50 @@
 
 use nalgebra::DMatrix;
 
-/// Solve `A x = b` for symmetric positive-definite `A` by Cholesky, overwriting `a` with its
-/// factor and `b` with `x`. Returns false (leaving `b` unspecified) if `A` is not
-/// positive-definite to working precision.
+/// Solve `A x = b` for symmetric positive-definite `A` by Cholesky, overwriting the lower
+/// triangle of `a` with its factor and `b` with `x`. Returns false (leaving `b` unspecified) if
+/// `A` is not positive-definite to working precision.
 pub fn cholesky_solve_in_place(a: &mut DMatrix<f64>, b: &mut [f64]) -> bool {
     let n = b.len();
-    debug_assert_eq!(a.nrows(), n);
+    assert!(a.nrows() == n && a.ncols() == n, "cholesky_solve_in_place: {}x{} matrix for {n} values", a.nrows(), a.ncols());
+    // Column-major storage: element (i, j) at i + n j. Plain slices let the loops vectorise.
+    let m = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let (done, rest) = m.split_at_mut(j * n);
+        let col_j = &mut rest[..n];
+        // Rows of L computed so far are columns 0..j: L(r, k) = done[r + n k].
+        let mut d = col_j[j];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let l = done[j + n * k];
+            d -= l * l;
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
+        col_j[j] = d;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = col_j[i];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= done[i + n * k] * done[j + n * k];
             }
-            a[(i, j)] = s / d;
+            col_j[i] = s / d;
         }
     }
     // L y = b, then Lᵀ x = y.
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= a[(i, k)] * b[k];
+            s -= m[i + n * k] * b[k];
         }
-        b[i] = s / a[(i, i)];
+        b[i] = s / m[i + n * i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= a[(k, i)] * b[k];
+            s -= m[k + n * i] * b[k];
         }
-        b[i] = s / a[(i, i)];
+        b[i] = s / m[i + n * i];
     }
     true
 }
@@ -52,18 +58,18 @@ mod tests {
 
     #[test]
     fn matches_nalgebra() {
-        let m = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
-        let b = [1.0, -2.0, 0.5];
-        let expect = m
-            .clone()
-            .cholesky()
-            .unwrap()
-            .solve(&DVector::from_column_slice(&b));
-        let mut a = m.clone();
-        let mut x = b;
-        assert!(cholesky_solve_in_place(&mut a, &mut x));
-        for i in 0..3 {
-            assert!((x[i] - expect[i]).abs() < 1e-14);
+        for n in 1..6 {
+            // A = BᵀB + I is SPD.
+            let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5);
+            let m = b.transpose() * &b + DMatrix::identity(n, n);
+            let rhs: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
+            let expect = m.clone().cholesky().unwrap().solve(&DVector::from_column_slice(&rhs));
+            let mut a = m.clone();
+            let mut x = rhs.clone();
+            assert!(cholesky_solve_in_place(&mut a, &mut x));
+            for i in 0..n {
+                assert!((x[i] - expect[i]).abs() < 1e-13, "n = {n}");
+            }
         }
         let mut bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky_solve_in_place(&mut bad, &mut [1.0, 1.0]));

@@ -544,11 +544,12 @@ impl Controller {
             }
             let qh = &out.q_hat[o..o + k];
             let vh = &out.qd_hat[o..o + k];
+            // One pass of kinematics serves M, h and J.
+            model::forward_kinematics(chain, &mut arm.data, qh);
             match self.params.decoupling {
                 Decoupling::Model => {
-                    arm.inertia.copy_from(model::crba(chain, &mut arm.data, qh));
-                    arm.bias
-                        .copy_from(model::bias(chain, &mut arm.data, qh, vh));
+                    arm.inertia.copy_from(model::crba_after_fk(chain, &mut arm.data));
+                    arm.bias.copy_from(model::bias_after_fk(chain, &mut arm.data, vh));
                 }
                 Decoupling::Paper => {
                     arm.inertia.copy_from(&arm.a_nominal);
@@ -600,7 +601,7 @@ impl Controller {
                 arm.estimator.reset(None);
                 self.t_valid_from = t + self.params.warmup_s;
             }
-            model::jacobian(chain, &mut arm.data, qh);
+            model::jacobian_after_fk(chain, &mut arm.data);
             let rot = arm.data.o_m_tip.rot;
             out.wrench[a] = arm.wrench.solve(
                 &arm.data.jac,

@@ -45,13 +45,19 @@ impl WrenchSolver {
         let n = tau.len();
         // A tiny floor keeps the solve defined at an exact singularity with zero damping.
         let mu2 = (damping * damping).max(1e-12);
-        for i in 0..n {
-            for j in 0..n {
-                let mut s = 0.0;
-                for r in 0..6 {
-                    s += jac[(r, i)] * jac[(r, j)];
+        // J is 6×n column-major: column i is jac[6 i .. 6 i + 6].
+        let j = jac.as_slice();
+        {
+            let m = self.jtj.as_mut_slice();
+            for c in 0..n {
+                let jc = &j[6 * c..6 * c + 6];
+                for r in c..n {
+                    let jr = &j[6 * r..6 * r + 6];
+                    let s: f64 = jr.iter().zip(jc).map(|(a, b)| a * b).sum();
+                    m[r + n * c] = s;
+                    m[c + n * r] = s;
                 }
-                self.jtj[(i, j)] = s + if i == j { mu2 } else { 0.0 };
+                m[c + n * c] += mu2;
             }
         }
         let mut y = [0.0; super::MAX_JOINTS_PER_ARM];
@@ -60,8 +66,10 @@ impl WrenchSolver {
             return Wrench::default();
         }
         let mut f = [0.0; 6];
-        for (r, fr) in f.iter_mut().enumerate() {
-            *fr = (0..n).map(|i| jac[(r, i)] * y[i]).sum();
+        for (c, yc) in y[..n].iter().enumerate() {
+            for (fr, jr) in f.iter_mut().zip(&j[6 * c..6 * c + 6]) {
+                *fr += jr * yc;
+            }
         }
         let rt = rot.transpose();
         let force = rt * Vector3::new(f[0], f[1], f[2]);

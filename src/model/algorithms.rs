@@ -109,6 +109,11 @@ pub fn bias<'d>(chain: &Chain, data: &'d mut ChainData, q: &[f64], v: &[f64]) ->
     rnea_inner(chain, data, q, Some(v), None, None)
 }
 
+/// [`bias`] from the kinematics already in `data` (after [`forward_kinematics`] at `q`).
+pub fn bias_after_fk<'d>(chain: &Chain, data: &'d mut ChainData, v: &[f64]) -> &'d DVector<f64> {
+    rnea_passes(chain, data, Some(v), None, None)
+}
+
 /// Generalised gravity `g(q)`, into `data.tau`.
 pub fn gravity<'d>(chain: &Chain, data: &'d mut ChainData, q: &[f64]) -> &'d DVector<f64> {
     rnea_inner(chain, data, q, None, None, None)
@@ -123,8 +128,19 @@ fn rnea_inner<'d>(
     a: Option<&[f64]>,
     f_ext: Option<&EeWrench>,
 ) -> &'d DVector<f64> {
-    let n = chain.nv();
     forward_kinematics(chain, data, q);
+    rnea_passes(chain, data, v, a, f_ext)
+}
+
+/// The two RNEA passes over the kinematics in `data`.
+fn rnea_passes<'d>(
+    chain: &Chain,
+    data: &'d mut ChainData,
+    v: Option<&[f64]>,
+    a: Option<&[f64]>,
+    f_ext: Option<&EeWrench>,
+) -> &'d DVector<f64> {
+    let n = chain.nv();
     // Gravity as a fictitious upward acceleration of the base.
     let a0 = stack(&Vector3::zeros(), &(-chain.gravity));
     for i in 0..n {
@@ -159,8 +175,13 @@ fn rnea_inner<'d>(
 
 /// Composite rigid-body algorithm: the joint-space mass matrix `M(q)` into `data.mass`.
 pub fn crba<'d>(chain: &Chain, data: &'d mut ChainData, q: &[f64]) -> &'d DMatrix<f64> {
-    let n = chain.nv();
     forward_kinematics(chain, data, q);
+    crba_after_fk(chain, data)
+}
+
+/// [`crba`] from the kinematics already in `data` (after [`forward_kinematics`] at `q`).
+pub fn crba_after_fk<'d>(chain: &Chain, data: &'d mut ChainData) -> &'d DMatrix<f64> {
+    let n = chain.nv();
     data.yc.copy_from_slice(&chain.bodies);
     for i in (0..n).rev() {
         if i > 0 {

@@ -13,7 +13,7 @@ pub mod urdf;
 pub use algorithms::*;
 pub use urdf::{build, load_file, ArmSpec};
 
-use nalgebra::{DMatrix, DVector, Matrix6, Unit, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Unit, Vector3, Vector6};
 use spatial::{Inertia, Pose};
 
 /// Standard gravity, pointing along −z of the world frame (REP 103: z up).
@@ -45,9 +45,26 @@ pub struct Joint {
     /// the first joint), with every fixed joint in between composed in.
     pub placement: Pose,
     pub limits: Limits,
+    /// Rodrigues terms of a revolute joint folded into its placement `P` (axis `a`):
+    /// `P R(q) = cos q · P + sin q · P[a]× + (1 − cos q) · P a aᵀ`, so that forward kinematics
+    /// costs one combination instead of building R and multiplying (see [`Joint::body_pose`]).
+    rodrigues: [Matrix3<f64>; 3],
 }
 
 impl Joint {
+    pub fn new(name: String, kind: JointKind, axis: Unit<Vector3<f64>>, placement: Pose, limits: Limits) -> Joint {
+        let a = axis.into_inner();
+        let p = placement.rot;
+        Joint {
+            name,
+            kind,
+            axis,
+            placement,
+            limits,
+            rodrigues: [p, p * spatial::skew(&a), p * a * a.transpose()],
+        }
+    }
+
     /// Motion subspace `S` in the body frame.
     #[inline]
     pub fn subspace(&self) -> Vector6<f64> {
@@ -61,11 +78,19 @@ impl Joint {
     /// Pose of the body in its parent's frame at position `q`.
     #[inline]
     pub fn body_pose(&self, q: f64) -> Pose {
-        let motion = match self.kind {
-            JointKind::Revolute => Pose::rotation(&self.axis, q),
-            JointKind::Prismatic => Pose::translation(self.axis.into_inner() * q),
-        };
-        self.placement.compose(&motion)
+        match self.kind {
+            JointKind::Revolute => {
+                let (s, c) = q.sin_cos();
+                let [p, pk, paa] = &self.rodrigues;
+                Pose {
+                    rot: p * c + pk * s + paa * (1.0 - c),
+                    trans: self.placement.trans,
+                }
+            }
+            JointKind::Prismatic => self
+                .placement
+                .compose(&Pose::translation(self.axis.into_inner() * q)),
+        }
     }
 }
 

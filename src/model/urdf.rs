@@ -69,6 +69,10 @@ pub fn build(
             ));
         }
     }
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
     let mut chains = Vec::with_capacity(arms.len());
     for (arm, tip) in arms {
         if !links.contains_key(tip) {
@@ -92,7 +96,7 @@ pub fn build(
         }
         path.reverse();
         let root = link.to_string();
-        chains.push(build_chain(file, arm, tip, &root, &path, &links, gravity)?);
+        chains.push(build_chain(file, arm, tip, &root, &path, &links, &children, gravity)?);
     }
     // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
     for (i, a) in chains.iter().enumerate() {
@@ -124,6 +128,7 @@ fn build_chain(
     root: &str,
     path: &[&urdf_rs::Joint],
     links: &HashMap<&str, &urdf_rs::Link>,
+    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
     gravity: Vector3<f64>,
 ) -> Result<Chain, ModelError> {
     let err = |element: String, reason: String| ModelError::Invalid {
@@ -186,21 +191,26 @@ fn build_chain(
                     (lim.lower, lim.upper)
                 };
                 let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
-                joints.push(Joint {
-                    name: j.name.clone(),
+                joints.push(Joint::new(
+                    j.name.clone(),
                     kind,
-                    axis: Unit::new_normalize(a),
-                    placement: pending.compose(&origin),
-                    limits: Limits {
+                    Unit::new_normalize(a),
+                    pending.compose(&origin),
+                    Limits {
                         lower,
                         upper,
                         effort: positive_or_inf(lim.effort),
                         velocity: positive_or_inf(lim.velocity),
                     },
-                });
+                ));
                 bodies.push(link_inertia);
                 pending = Pose::IDENTITY;
             }
+        }
+        // Links fixed to this one off the path (brackets, sensors, what hangs past the tip)
+        // move with the current body: merge them too.
+        if let Some(body) = bodies.last_mut() {
+            merge_fixed_branches(file, arm, &j.child.link, &pending, path, children, links, body)?;
         }
     }
     if joints.is_empty() {
@@ -226,6 +236,42 @@ fn build_chain(
         tip: pending,
         gravity,
     })
+}
+
+/// Merge into `body` every link attached to `link` (at `placement` in the body's frame) by
+/// fixed joints off `path`, recursively. A moving joint there would make the arm a tree, not a
+/// serial chain: an error.
+#[allow(clippy::too_many_arguments)]
+fn merge_fixed_branches(
+    file: &str,
+    arm: &str,
+    link: &str,
+    placement: &Pose,
+    path: &[&urdf_rs::Joint],
+    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
+    links: &HashMap<&str, &urdf_rs::Link>,
+    body: &mut Inertia,
+) -> Result<(), ModelError> {
+    for c in children.get(link).into_iter().flatten() {
+        if path.iter().any(|p| p.name == c.name) {
+            continue;
+        }
+        if c.joint_type != urdf_rs::JointType::Fixed {
+            return Err(ModelError::Invalid {
+                file: file.to_string(),
+                element: format!("joint '{}'", c.name),
+                reason: format!(
+                    "moves link '{}', which hangs off arm '{arm}' but is not on its path: an arm must be a serial chain",
+                    c.child.link
+                ),
+            });
+        }
+        let at = placement.compose(&Pose::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0));
+        let child = links[c.child.link.as_str()];
+        *body = body.add(&link_inertia(file, child)?.transformed(&at));
+        merge_fixed_branches(file, arm, &c.child.link, &at, path, children, links, body)?;
+    }
+    Ok(())
 }
 
 /// A link's inertia in its own frame; checks mass and positive-definiteness.

@@ -97,7 +97,10 @@ impl JointInput {
                     });
                 }
             }
-            out[k] = p;
+        }
+        // Only a message found good as a whole changes the output.
+        for (o, &i) in out.iter_mut().zip(&self.index) {
+            *o = msg.position[i];
         }
         Ok(())
     }

@@ -380,6 +380,14 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         }
                         continue;
                     }
+                    if last_cmd.is_none() {
+                        // No controller yet: hold the world at its initial state instead of
+                        // letting the arms fall under gravity while discovery runs (0.1-1 s),
+                        // and keep announcing it so that the controller starts from it.
+                        pubs.publish(&world, &names, &tips);
+                        last_pub = Instant::now();
+                        continue;
+                    }
                     if last_cmd.is_some_and(|t| t.elapsed() > command_timeout) && !holding_zero {
                         log::warn!(
                             "no effort command for {:.0} ms: applying zero effort",

@@ -247,11 +247,6 @@ OFF_PATH_LINKS = """
 </robot>"""
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known gap: fixed links off the root-to-tip path (branches, children of the tip link) "
-    "are not merged into the moving body that carries them",
-)
 def test_fixed_links_off_the_tip_path_are_merged(binary, tmp_path):
     text = (ROOT / "tests" / "data" / "prismatic_arm.urdf").read_text()
     urdf = tmp_path / "branched_arm.urdf"

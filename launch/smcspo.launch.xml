@@ -1,0 +1,33 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- The controller and the simulator of package smcspo, as `ros2 launch smcspo smcspo.launch.xml`
+     (ROS 2 Jazzy or later). Both read params/ros_params.yaml; the arguments below override it.
+       ros2 launch smcspo smcspo.launch.xml scenario:=III
+       ros2 launch smcspo smcspo.launch.xml sim:=false   (controller only, e.g. on real hardware)
+     Topics are relative: push a namespace with `<push_ros_namespace>` / remap as usual. -->
+<launch>
+  <arg name="scenario" default="IV" description="paper case I..IV (both nodes)"/>
+  <arg name="mode" default="realtime" description="simulator: realtime | lockstep"/>
+  <arg name="sim" default="true" description="start the simulator dual_arm_sim"/>
+  <arg name="params_file" default="$(find-pkg-share smcspo)/params/ros_params.yaml"
+       description="ROS 2 params file for both nodes"/>
+  <arg name="robot_description_file" default="$(find-pkg-share smcspo)/urdf/dual_arm.urdf"
+       description="URDF of the dual arm; empty: both nodes wait for /robot_description"/>
+  <arg name="log_level" default="info" description="debug | info | warn | error"/>
+
+  <node pkg="smcspo" exec="smcspo_node" name="smcspo_controller" output="screen"
+        ros_args="--log-level $(var log_level)">
+    <param from="$(var params_file)"/>
+    <param name="scenario" value="$(var scenario)"/>
+    <param name="robot_description_file" value="$(var robot_description_file)"/>
+    <param name="control_params_file" value="$(find-pkg-share smcspo)/params/control.yaml"/>
+  </node>
+
+  <node pkg="smcspo" exec="dual_arm_sim" name="dual_arm_sim" output="screen"
+        if="$(var sim)" ros_args="--log-level $(var log_level)">
+    <param from="$(var params_file)"/>
+    <param name="scenario" value="$(var scenario)"/>
+    <param name="mode" value="$(var mode)"/>
+    <param name="robot_description_file" value="$(var robot_description_file)"/>
+    <param name="sim_params_file" value="$(find-pkg-share smcspo)/params/sim.yaml"/>
+  </node>
+</launch>

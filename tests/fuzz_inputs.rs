@@ -1,0 +1,1020 @@
+//! Bounded, deterministic property tests ("fuzzing") of every input boundary:
+//!
+//! 1. URDF loading: arbitrary bytes / UTF-8 / XML-ish text, and mutations of the real
+//!    `urdf/dual_arm.urdf` (span deletion and duplication, number replacement, joint type swaps,
+//!    link renames): never a panic, every error names the file and the element, every accepted
+//!    model has positive finite masses and finite, symmetric CRBA / finite ABA.
+//! 2. CDR decoding of `JointState` and `Float64MultiArray`: arbitrary bytes never panic; valid
+//!    messages (NaN payloads, infinities, empty arrays, long names) round-trip bit for bit;
+//!    every truncation is a named error.
+//! 3. `JointInput::positions` and `command_to_model` against an independent oracle: whole
+//!    acceptance with the right values, or refusal with the output untouched.
+//! 4. `Controller::update` on wild measurement streams: never a panic, every output finite, the
+//!    effort within the URDF limit, whether the call was accepted or refused.
+//!
+//! Runs are reproducible: a fixed RNG seed (override with `PROPTEST_RNG_SEED=<u64>` to explore)
+//! and no failure-persistence files. Case counts are sized for well under a minute in release
+//! (`cargo test --release --test fuzz_inputs`); `FUZZ_SCALE=<k>` multiplies them for longer runs.
+
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, RngSeed};
+use std::sync::OnceLock;
+
+use smcspo::control::estimator::EstimatorKind;
+use smcspo::control::{Controller, Decoupling};
+use smcspo::model::{self, ChainData, Model, ModelError};
+use smcspo::params::Case;
+use smcspo::ros::joint_input::{command_to_model, joint_order, JointInput};
+use smcspo::ros::msgs::{
+    decode_float64_multi_array, decode_joint_state, encode_cdr, time_from_parts, time_to_parts,
+    Float64MultiArray, Header, JointState, MultiArrayDimension, MultiArrayLayout,
+};
+use smcspo::scenario;
+
+// ---------------------------------------------------------------------------------------------
+// Configuration
+
+const SEED: u64 = 0x5eed_2024_f022_1e55;
+
+fn config(cases: u32) -> ProptestConfig {
+    let base = ProptestConfig::default();
+    let scale = std::env::var("FUZZ_SCALE")
+        .ok()
+        .and_then(|s| s.parse::<u32>().ok())
+        .unwrap_or(1)
+        .max(1);
+    ProptestConfig {
+        cases: cases * scale,
+        failure_persistence: None,
+        rng_algorithm: RngAlgorithm::ChaCha,
+        // An explicit PROPTEST_RNG_SEED wins (to explore); otherwise the fixed seed.
+        rng_seed: if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+            base.rng_seed
+        } else {
+            RngSeed::Fixed(SEED)
+        },
+        max_shrink_time: 30_000,
+        max_shrink_iters: 4096,
+        ..base
+    }
+}
+
+/// Doubles of every class: mostly ordinary, plus zeros, extremes, subnormals, infinities and
+/// NaNs with arbitrary payloads.
+fn wild_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => -10.0..10.0f64,
+        1 => any::<f64>(),
+        1 => any::<u64>().prop_map(f64::from_bits),
+        1 => prop::sample::select(vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e300,
+            -1e300,
+        ]),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. URDF loading
+
+const URDF_FILE: &str = "fuzz/mutated_dual_arm.urdf";
+const ARMS: [(&str, &str); 2] = [("left", "left_ee"), ("right", "right_ee")];
+
+fn real_urdf() -> &'static str {
+    static TEXT: OnceLock<String> = OnceLock::new();
+    TEXT.get_or_init(|| {
+        let t = std::fs::read_to_string(scenario::default_urdf()).expect("read urdf/dual_arm.urdf");
+        assert!(t.is_ascii(), "the mutators index bytes: the URDF must stay ASCII");
+        t
+    })
+}
+
+fn build(text: &str) -> Result<Model, ModelError> {
+    model::build(URDF_FILE, text, &ARMS, model::GRAVITY)
+}
+
+/// The error names the file and one of the element kinds.
+fn check_error(e: &ModelError) -> Result<(), TestCaseError> {
+    let msg = e.to_string();
+    prop_assert!(msg.contains(URDF_FILE), "error does not name the file: {msg}");
+    prop_assert!(
+        ["link '", "joint '", "arm '", "not a valid URDF"]
+            .iter()
+            .any(|k| msg.contains(k)),
+        "error names no element: {msg}"
+    );
+    Ok(())
+}
+
+/// An accepted model is physically sane and its dynamics are finite at `q`, `v`, `tau`.
+fn check_model(m: &Model, q: &[f64], v: &[f64], tau: &[f64]) -> Result<(), TestCaseError> {
+    prop_assert_eq!(m.chains.len(), 2);
+    for chain in &m.chains {
+        let n = chain.nv();
+        prop_assert!(n >= 1 && n <= q.len(), "chain {} has {n} joints", chain.name);
+        for (j, b) in chain.joints.iter().zip(&chain.bodies) {
+            prop_assert!(
+                b.mass.is_finite() && b.mass > 0.0,
+                "joint {}: body mass {}",
+                j.name,
+                b.mass
+            );
+            prop_assert!(
+                b.com.iter().chain(b.inertia_com.iter()).all(|x| x.is_finite()),
+                "joint {}: body com {} / inertia {} not finite",
+                j.name,
+                sci(b.com.as_slice()),
+                sci(b.inertia_com.as_slice())
+            );
+        }
+        let mut data = ChainData::new(chain);
+        let mass = model::crba(chain, &mut data, &q[..n]).clone();
+        prop_assert!(
+            mass.iter().all(|x| x.is_finite()),
+            "chain {}: crba not finite at q = {:?}: {}",
+            chain.name,
+            &q[..n],
+            sci(mass.as_slice())
+        );
+        for r in 0..n {
+            for c in 0..n {
+                prop_assert!(
+                    mass[(r, c)].to_bits() == mass[(c, r)].to_bits(),
+                    "chain {}: crba not symmetric: {}",
+                    chain.name,
+                    sci(mass.as_slice())
+                );
+            }
+        }
+        let ddq = model::aba(chain, &mut data, &q[..n], &v[..n], &tau[..n], None);
+        prop_assert!(
+            ddq.iter().all(|x| x.is_finite()),
+            "chain {}: aba not finite at q = {:?}, v = {:?}, tau = {:?}: {:?}",
+            chain.name,
+            &q[..n],
+            &v[..n],
+            &tau[..n],
+            sci(ddq.as_slice())
+        );
+    }
+    Ok(())
+}
+
+/// Numbers in scientific notation (a 1e300 printed in full is 300 digits).
+fn sci(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.3e}")).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    /// Delete `len` bytes at `at`.
+    Delete { at: Index, len: usize },
+    /// Copy `len` bytes from `from` and insert them at `to`.
+    Duplicate { from: Index, len: usize, to: Index },
+    /// Replace the `which`-th numeric token by `with`.
+    Number { which: Index, with: String },
+    /// Set the `which`-th joint's type.
+    JointType { which: Index, to: &'static str },
+    /// Rename the `which`-th link: everywhere, or only the `occurrence`-th mention.
+    RenameLink {
+        which: Index,
+        to: NewName,
+        everywhere: bool,
+        occurrence: Index,
+    },
+}
+
+#[derive(Clone, Debug)]
+enum NewName {
+    Fresh(String),
+    /// The name of another link (a collision).
+    Existing(Index),
+}
+
+fn number_text() -> impl Strategy<Value = String> {
+    prop_oneof![
+        prop::sample::select(vec![
+            "NaN", "nan", "-nan", "inf", "-inf", "Infinity", "+inf", "1e308", "-1e308", "1e309",
+            "1e400", "-1e400", "1e-320", "5e-324", "0", "-0", "0.0", "-1", "-0.343085", "1e-12",
+            "1e12", "", " ", "abc", "0x10", "1,5", "1 2", "1 2 3 4", "--1", "1e", ".", "-",
+        ])
+        .prop_map(str::to_string),
+        any::<f64>().prop_map(|x| format!("{x}")),
+        any::<f64>().prop_map(|x| format!("{x:e}")),
+        (-1e6..0.0f64).prop_map(|x| format!("{x}")),
+        (1e6..1e300f64).prop_map(|x| format!("{x:e}")),
+        "[ -!#-;=?-~]{0,12}",
+    ]
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let span = prop_oneof![3 => 1usize..16, 2 => 16usize..200, 1 => 200usize..2000];
+    prop_oneof![
+        2 => (any::<Index>(), span.clone()).prop_map(|(at, len)| Mutation::Delete { at, len }),
+        2 => (any::<Index>(), span, any::<Index>())
+            .prop_map(|(from, len, to)| Mutation::Duplicate { from, len, to }),
+        4 => (any::<Index>(), number_text()).prop_map(|(which, with)| Mutation::Number { which, with }),
+        2 => (
+            any::<Index>(),
+            prop::sample::select(vec![
+                "revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical",
+                "", "Revolute",
+            ])
+        )
+            .prop_map(|(which, to)| Mutation::JointType { which, to }),
+        2 => (
+            any::<Index>(),
+            prop_oneof![
+                "[a-z_]{0,10}".prop_map(NewName::Fresh),
+                Just(NewName::Fresh("world".into())),
+                Just(NewName::Fresh("left_ee".into())),
+                any::<Index>().prop_map(NewName::Existing),
+            ],
+            any::<bool>(),
+            any::<Index>()
+        )
+            .prop_map(|(which, to, everywhere, occurrence)| Mutation::RenameLink {
+                which,
+                to,
+                everywhere,
+                occurrence
+            }),
+    ]
+}
+
+/// Byte ranges of the numeric tokens (between quotes, spaces or tag punctuation).
+fn number_tokens(text: &str) -> Vec<(usize, usize)> {
+    let is_delim = |b: u8| b == b'"' || b == b'\'' || b.is_ascii_whitespace() || b"<>=/".contains(&b);
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        if is_delim(bytes[i]) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < bytes.len() && !is_delim(bytes[i]) {
+            i += 1;
+        }
+        if text[start..i].parse::<f64>().is_ok() {
+            out.push((start, i));
+        }
+    }
+    out
+}
+
+/// Byte ranges of the values of `type="…"` of the joints.
+fn joint_type_values(text: &str) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(k) = text[from..].find("<joint") {
+        let tag = from + k;
+        let end = text[tag..].find('>').map_or(text.len(), |e| tag + e);
+        if let Some(t) = text[tag..end].find("type=\"") {
+            let s = tag + t + 6;
+            if let Some(e) = text[s..end].find('"') {
+                out.push((s, s + e));
+            }
+        }
+        from = tag + 6;
+    }
+    out
+}
+
+fn link_names(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(k) = text[from..].find("<link name=\"") {
+        let s = from + k + 12;
+        if let Some(e) = text[s..].find('"') {
+            out.push(text[s..s + e].to_string());
+        }
+        from = s;
+    }
+    out
+}
+
+fn apply(text: &mut String, m: &Mutation) {
+    let len = text.len();
+    match m {
+        Mutation::Delete { at, len: n } => {
+            if len == 0 {
+                return;
+            }
+            let a = at.index(len);
+            let b = (a + n).min(len);
+            text.replace_range(a..b, "");
+        }
+        Mutation::Duplicate { from, len: n, to } => {
+            if len == 0 {
+                return;
+            }
+            let a = from.index(len);
+            let b = (a + n).min(len);
+            let piece = text[a..b].to_string();
+            let t = to.index(len + 1);
+            text.insert_str(t, &piece);
+        }
+        Mutation::Number { which, with } => {
+            let toks = number_tokens(text);
+            if toks.is_empty() {
+                return;
+            }
+            let (a, b) = toks[which.index(toks.len())];
+            text.replace_range(a..b, with);
+        }
+        Mutation::JointType { which, to } => {
+            let vals = joint_type_values(text);
+            if vals.is_empty() {
+                return;
+            }
+            let (a, b) = vals[which.index(vals.len())];
+            text.replace_range(a..b, to);
+        }
+        Mutation::RenameLink {
+            which,
+            to,
+            everywhere,
+            occurrence,
+        } => {
+            let names = link_names(text);
+            if names.is_empty() {
+                return;
+            }
+            let old = &names[which.index(names.len())];
+            let new = match to {
+                NewName::Fresh(s) => s.clone(),
+                NewName::Existing(i) => names[i.index(names.len())].clone(),
+            };
+            let (old_q, new_q) = (format!("\"{old}\""), format!("\"{new}\""));
+            if *everywhere {
+                *text = text.replace(&old_q, &new_q);
+            } else {
+                let hits: Vec<usize> = text.match_indices(&old_q).map(|(i, _)| i).collect();
+                if !hits.is_empty() {
+                    let at = hits[occurrence.index(hits.len())];
+                    text.replace_range(at..at + old_q.len(), &new_q);
+                }
+            }
+        }
+    }
+    debug_assert!(text.is_ascii());
+}
+
+/// A small XML grammar that reaches past the XML parser into the model builder.
+fn xmlish() -> impl Strategy<Value = String> {
+    let name = prop::sample::select(vec!["a", "b", "c", "left_ee", "right_ee", "world", ""]);
+    let num = prop_oneof![
+        Just("1".to_string()),
+        Just("0".to_string()),
+        Just("-1".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        (-2.0..2.0f64).prop_map(|x| format!("{x}")),
+    ];
+    let link = (name.clone(), proptest::option::of((num.clone(), num.clone(), num.clone())))
+        .prop_map(|(n, inertial)| match inertial {
+            None => format!("<link name=\"{n}\"/>"),
+            Some((m, i, x)) => format!(
+                "<link name=\"{n}\"><inertial><origin xyz=\"{x} 0 0\"/><mass value=\"{m}\"/>\
+                 <inertia ixx=\"{i}\" ixy=\"0\" ixz=\"0\" iyy=\"{i}\" iyz=\"0\" izz=\"{i}\"/>\
+                 </inertial></link>"
+            ),
+        });
+    let jtype = prop::sample::select(vec![
+        "revolute",
+        "continuous",
+        "prismatic",
+        "fixed",
+        "floating",
+        "planar",
+    ]);
+    let joint = (
+        name.clone(),
+        jtype,
+        name.clone(),
+        name,
+        num.clone(),
+        num.clone(),
+        num,
+    )
+        .prop_map(|(n, t, p, c, ax, lo, hi)| {
+            format!(
+                "<joint name=\"j{n}{p}{c}\" type=\"{t}\"><parent link=\"{p}\"/><child link=\"{c}\"/>\
+                 <axis xyz=\"0 {ax} 1\"/><limit lower=\"{lo}\" upper=\"{hi}\" effort=\"1\" velocity=\"1\"/></joint>"
+            )
+        });
+    (
+        prop::collection::vec(link, 0..6),
+        prop::collection::vec(joint, 0..6),
+    )
+        .prop_map(|(links, joints)| {
+            format!(
+                "<?xml version=\"1.0\"?><robot name=\"r\">{}{}</robot>",
+                links.concat(),
+                joints.concat()
+            )
+        })
+}
+
+fn joint_samples() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let v = || prop::collection::vec(-10.0..10.0f64, 16);
+    (v(), v(), v())
+}
+
+proptest! {
+    #![proptest_config(config(1024))]
+
+    #[test]
+    fn urdf_arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
+        let text = String::from_utf8_lossy(&bytes);
+        if let Err(e) = build(&text) {
+            check_error(&e)?;
+        }
+    }
+
+    #[test]
+    fn urdf_arbitrary_utf8_never_panics(text in any::<String>()) {
+        if let Err(e) = build(&text) {
+            check_error(&e)?;
+        }
+    }
+
+    #[test]
+    fn urdf_xmlish_never_panics((text, (q, v, tau)) in (xmlish(), joint_samples())) {
+        match build(&text) {
+            Err(e) => check_error(&e)?,
+            Ok(m) => check_model(&m, &q, &v, &tau)?,
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(768))]
+
+    #[test]
+    fn urdf_mutations_never_panic(
+        muts in prop::collection::vec(mutation(), 1..5),
+        (q, v, tau) in joint_samples(),
+    ) {
+        let mut text = real_urdf().to_string();
+        for m in &muts {
+            apply(&mut text, m);
+        }
+        match build(&text) {
+            Err(e) => check_error(&e)?,
+            Ok(m) => check_model(&m, &q, &v, &tau)?,
+        }
+    }
+}
+
+#[test]
+fn urdf_unmutated_is_accepted() {
+    let m = build(real_urdf()).expect("the real URDF builds");
+    assert_eq!(m.nv(), 6);
+    // the mutators find what they are meant to mutate
+    assert!(number_tokens(real_urdf()).len() > 50);
+    assert_eq!(joint_type_values(real_urdf()).len(), 10);
+    assert_eq!(link_names(real_urdf()).len(), 11);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. CDR decoding
+
+fn f64_bits() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        3 => any::<f64>(),
+        2 => any::<u64>().prop_map(f64::from_bits),
+        1 => prop::sample::select(vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 0.0]),
+    ]
+}
+
+fn ros_string() -> impl Strategy<Value = String> {
+    // ROS strings are NUL-terminated on the wire: an interior NUL cannot be represented.
+    let s = prop_oneof![
+        4 => "(?s).{0,24}",
+        1 => "[a-z_0-9]{200,600}",
+        1 => Just(String::new()),
+    ];
+    s.prop_map(|s: String| s.replace('\0', ""))
+}
+
+fn joint_state() -> impl Strategy<Value = JointState> {
+    let floats = |max| prop::collection::vec(f64_bits(), 0..max);
+    (
+        any::<i32>(),
+        0u32..1_000_000_000,
+        ros_string(),
+        prop::collection::vec(ros_string(), 0..8),
+        floats(10),
+        floats(10),
+        floats(10),
+    )
+        .prop_map(|(sec, nsec, frame_id, name, position, velocity, effort)| JointState {
+            header: Header {
+                stamp: time_from_parts(sec, nsec),
+                frame_id,
+            },
+            name,
+            position,
+            velocity,
+            effort,
+        })
+}
+
+fn multi_array() -> impl Strategy<Value = Float64MultiArray> {
+    let dim = (ros_string(), any::<u32>(), any::<u32>()).prop_map(|(label, size, stride)| {
+        MultiArrayDimension {
+            label,
+            size,
+            stride,
+        }
+    });
+    (
+        prop::collection::vec(dim, 0..4),
+        any::<u32>(),
+        prop_oneof![
+            4 => prop::collection::vec(f64_bits(), 0..16),
+            1 => prop::collection::vec(f64_bits(), 100..400),
+        ],
+    )
+        .prop_map(|(dim, data_offset, data)| Float64MultiArray {
+            layout: MultiArrayLayout { dim, data_offset },
+            data,
+        })
+}
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn same_joint_state(a: &JointState, b: &JointState) -> Result<(), TestCaseError> {
+    prop_assert_eq!(time_to_parts(a.header.stamp), time_to_parts(b.header.stamp));
+    prop_assert_eq!(&a.header.frame_id, &b.header.frame_id);
+    prop_assert_eq!(&a.name, &b.name);
+    prop_assert_eq!(bits(&a.position), bits(&b.position));
+    prop_assert_eq!(bits(&a.velocity), bits(&b.velocity));
+    prop_assert_eq!(bits(&a.effort), bits(&b.effort));
+    Ok(())
+}
+
+/// Every strict prefix of a valid encoding is refused with an error naming `ty`. Long
+/// encodings are checked at every prefix near the ends and on a stride in between.
+fn truncations_fail<T: std::fmt::Debug, E: std::fmt::Display>(
+    full: &[u8],
+    ty: &str,
+    decode: impl Fn(&[u8]) -> Result<T, E>,
+) -> Result<(), TestCaseError> {
+    let n = full.len();
+    let cuts: Vec<usize> = if n <= 1024 {
+        (0..n).collect()
+    } else {
+        (0..256).chain((256..n - 256).step_by(37)).chain(n - 256..n).collect()
+    };
+    for cut in cuts {
+        match decode(&full[..cut]) {
+            Ok(v) => prop_assert!(false, "{ty}: truncation to {cut} of {n} bytes decoded: {v:?}"),
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assert!(msg.contains(ty), "truncation to {cut}: error does not name {ty}: {msg}");
+            }
+        }
+    }
+    Ok(())
+}
+
+fn cdr_noise() -> impl Strategy<Value = Vec<u8>> {
+    let body = prop_oneof![
+        3 => prop::collection::vec(any::<u8>(), 0..200),
+        // small integers, so that lengths are often plausible
+        1 => prop::collection::vec(prop_oneof![3 => 0u8..4, 1 => any::<u8>()], 0..200),
+    ];
+    (
+        prop::sample::select(vec![[0u8, 1], [0, 0], [0, 2], [1, 0]]),
+        any::<[u8; 2]>(),
+        body,
+        any::<bool>(),
+    )
+        .prop_map(|(id, opts, body, raw)| {
+            if raw {
+                body
+            } else {
+                let mut b = id.to_vec();
+                b.extend(opts);
+                b.extend(body);
+                b
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(config(2048))]
+
+    #[test]
+    fn cdr_arbitrary_bytes_never_panic(bytes in cdr_noise()) {
+        if let Err(e) = decode_joint_state(&bytes) {
+            prop_assert!(e.to_string().contains("JointState"), "{}", e);
+        }
+        if let Err(e) = decode_float64_multi_array(&bytes) {
+            prop_assert!(e.to_string().contains("Float64MultiArray"), "{}", e);
+        }
+    }
+
+    #[test]
+    fn cdr_corrupted_encodings_never_panic(
+        m in joint_state(),
+        a in multi_array(),
+        flips in prop::collection::vec((any::<Index>(), any::<u8>()), 1..6),
+    ) {
+        for mut bytes in [encode_cdr(&m), encode_cdr(&a)] {
+            let n = bytes.len();
+            for (at, x) in &flips {
+                bytes[at.index(n)] = *x;
+            }
+            let _ = decode_joint_state(&bytes);
+            let _ = decode_float64_multi_array(&bytes);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(512))]
+
+    #[test]
+    fn cdr_joint_state_round_trips(m in joint_state()) {
+        let bytes = encode_cdr(&m);
+        prop_assert_eq!(&bytes[..2], &[0u8, 1][..]);
+        prop_assert_eq!((bytes.len() - 4) % 4, 0);
+        let back = decode_joint_state(&bytes)
+            .map_err(|e| TestCaseError::fail(format!("{e} for {m:?}")))?;
+        same_joint_state(&m, &back)?;
+        truncations_fail(&bytes, "JointState", decode_joint_state)?;
+    }
+
+    #[test]
+    fn cdr_multi_array_round_trips(a in multi_array()) {
+        let bytes = encode_cdr(&a);
+        prop_assert_eq!((bytes.len() - 4) % 4, 0);
+        let back = decode_float64_multi_array(&bytes)
+            .map_err(|e| TestCaseError::fail(format!("{e} for {a:?}")))?;
+        prop_assert_eq!(&a.layout, &back.layout);
+        prop_assert_eq!(bits(&a.data), bits(&back.data));
+        truncations_fail(&bytes, "Float64MultiArray", decode_float64_multi_array)?;
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Validation of joint_states and effort commands
+
+const MODEL_JOINTS: [&str; 6] = [
+    "left_joint_1",
+    "left_joint_2",
+    "left_joint_3",
+    "right_joint_1",
+    "right_joint_2",
+    "right_joint_3",
+];
+
+fn model_joints() -> Vec<String> {
+    MODEL_JOINTS.iter().map(|s| s.to_string()).collect()
+}
+
+fn joint_name() -> impl Strategy<Value = String> {
+    prop_oneof![
+        6 => prop::sample::select(MODEL_JOINTS.to_vec()).prop_map(str::to_string),
+        1 => prop::sample::select(vec![
+            "left_joint_4", "right_joint_0", "gripper", "", "left_joint_1 ", "LEFT_JOINT_1",
+            "関節", "left_joint_1\0",
+        ])
+        .prop_map(str::to_string),
+        1 => "[a-z_0-9]{0,300}",
+    ]
+}
+
+/// A layout: sometimes a shuffled superset of the model's joints (the usual case), sometimes
+/// arbitrary names (subsets, duplicates, foreign names).
+fn layout() -> impl Strategy<Value = Vec<String>> {
+    prop_oneof![
+        2 => (Just(model_joints()), prop::collection::vec(joint_name(), 0..3))
+            .prop_map(|(mut v, extra)| {
+                v.extend(extra);
+                v
+            })
+            .prop_shuffle(),
+        1 => prop::collection::vec(joint_name(), 0..10),
+    ]
+}
+
+/// Length of an array for `n` names: usually `n`, sometimes empty or off.
+fn array_len(optional: bool) -> impl Strategy<Value = Option<usize>> {
+    prop_oneof![
+        8 => Just(None), // n
+        if optional { 3 } else { 1 } => Just(Some(0)),
+        1 => (0usize..12).prop_map(Some),
+    ]
+}
+
+#[derive(Clone, Debug)]
+struct MsgSpec {
+    layout: Index,
+    lens: [Option<usize>; 3],
+    values: Vec<f64>,
+}
+
+fn msg_spec() -> impl Strategy<Value = MsgSpec> {
+    let value = prop_oneof![
+        12 => -10.0..10.0f64,
+        1 => wild_f64(),
+    ];
+    (
+        any::<Index>(),
+        (array_len(false), array_len(true), array_len(true)),
+        prop::collection::vec(value, 36),
+    )
+        .prop_map(|(layout, (p, v, e), values)| MsgSpec {
+            layout,
+            lens: [p, v, e],
+            values,
+        })
+}
+
+fn make_msg(layouts: &[Vec<String>], s: &MsgSpec) -> JointState {
+    let name = layouts[s.layout.index(layouts.len())].clone();
+    let n = name.len();
+    let mut vals = s.values.iter().copied().cycle();
+    let mut arr = |len: Option<usize>| -> Vec<f64> { (0..len.unwrap_or(n)).map(|_| vals.next().unwrap()).collect() };
+    JointState {
+        header: Header::default(),
+        position: arr(s.lens[0]),
+        velocity: arr(s.lens[1]),
+        effort: arr(s.lens[2]),
+        name,
+    }
+}
+
+/// What `positions` must do, worked out independently: `Some(out)` to accept.
+fn oracle(model: &[String], m: &JointState) -> Option<Vec<f64>> {
+    let n = m.name.len();
+    if n == 0 || m.position.len() != n {
+        return None;
+    }
+    if [&m.velocity, &m.effort].iter().any(|v| !v.is_empty() && v.len() != n) {
+        return None;
+    }
+    for (i, a) in m.name.iter().enumerate() {
+        if m.name[i + 1..].contains(a) {
+            return None;
+        }
+    }
+    let mut out = Vec::new();
+    for want in model {
+        let i = m.name.iter().position(|x| x == want)?;
+        let fin = |v: &Vec<f64>| v.get(i).is_none_or(|x| x.is_finite());
+        if !m.position[i].is_finite() || !fin(&m.velocity) || !fin(&m.effort) {
+            return None;
+        }
+        out.push(m.position[i]);
+    }
+    Some(out)
+}
+
+proptest! {
+    #![proptest_config(config(1024))]
+
+    #[test]
+    fn joint_states_are_taken_whole_or_refused_whole(
+        layouts in prop::collection::vec(layout(), 1..4),
+        specs in prop::collection::vec(msg_spec(), 1..12),
+    ) {
+        let model = model_joints();
+        let mut input = JointInput::new(model.clone());
+        let mut out = [1001.0, 1002.0, 1003.0, 1004.0, 1005.0, 1006.0];
+        for (step, s) in specs.iter().enumerate() {
+            let msg = make_msg(&layouts, s);
+            let before = out;
+            let got = input.positions(&msg, &mut out);
+            let want = oracle(&model, &msg);
+            match (&got, &want) {
+                (Ok(()), Some(w)) => {
+                    prop_assert!(out.iter().all(|x| x.is_finite()), "step {step}: {out:?}");
+                    prop_assert_eq!(bits(&out), bits(w), "step {}: {:?}", step, msg);
+                }
+                (Err(e), None) => {
+                    prop_assert_eq!(
+                        bits(&out),
+                        bits(&before),
+                        "step {}: refused ({}) but the output changed from {:?} to {:?}; message {:?}",
+                        step, e, before, out, msg
+                    );
+                }
+                (Ok(()), None) => prop_assert!(false, "step {step}: accepted a bad message {msg:?}"),
+                (Err(e), Some(_)) => prop_assert!(false, "step {step}: refused ({e}) a good message {msg:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn joint_order_accepts_exactly_the_permutations(
+        joints in prop_oneof![
+            Just(model_joints()).prop_shuffle(),
+            prop::collection::vec(joint_name(), 0..9),
+        ],
+    ) {
+        let model = model_joints();
+        let got = joint_order(&joints, &model);
+        let mut sorted = joints.clone();
+        sorted.sort();
+        let mut msorted = model.clone();
+        msorted.sort();
+        let is_perm = sorted == msorted;
+        prop_assert_eq!(got.is_ok(), is_perm, "{:?} -> {:?}", joints, got);
+        if let Ok(order) = got {
+            for (j, &k) in joints.iter().zip(&order) {
+                prop_assert_eq!(j, &model[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn commands_are_taken_whole_or_refused_whole(
+        joints in Just(model_joints()).prop_shuffle(),
+        data in prop_oneof![
+            4 => prop::collection::vec(-10.0..10.0f64, 6),
+            2 => prop::collection::vec(prop_oneof![8 => -10.0..10.0f64, 1 => wild_f64()], 6),
+            1 => prop::collection::vec(wild_f64(), 0..10),
+        ],
+    ) {
+        let model = model_joints();
+        let order = joint_order(&joints, &model).unwrap();
+        let mut out = [1001.0, 1002.0, 1003.0, 1004.0, 1005.0, 1006.0];
+        let before = out;
+        let ok = data.len() == 6 && data.iter().all(|x| x.is_finite());
+        match command_to_model(&data, &order, &model, &mut out) {
+            Ok(()) => {
+                prop_assert!(ok, "accepted {:?}", data);
+                prop_assert!(out.iter().all(|x| x.is_finite()));
+                for (i, &k) in order.iter().enumerate() {
+                    prop_assert_eq!(out[k].to_bits(), data[i].to_bits());
+                }
+            }
+            Err(e) => {
+                prop_assert!(!ok, "refused ({}) {:?}", e, data);
+                prop_assert_eq!(bits(&out), bits(&before));
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. The controller on wild measurement streams
+
+fn setup() -> &'static scenario::Setup {
+    static SETUP: OnceLock<scenario::Setup> = OnceLock::new();
+    SETUP.get_or_init(|| {
+        scenario::setup(Case::IV, &scenario::default_urdf(), None).expect("case IV setup")
+    })
+}
+
+const HOME: [f64; 6] = [-1.5707963, 1.5707963, 0.0, -1.5707963, 1.5707963, 0.0];
+const EFFORT_LIMIT: f64 = 10.0;
+
+#[derive(Clone, Debug)]
+enum Stamp {
+    /// Previous stamp plus this step.
+    Step(f64),
+    /// This absolute value.
+    At(f64),
+}
+
+#[derive(Clone, Debug)]
+enum Op {
+    Update { stamp: Stamp, dq: Vec<f64> },
+    Reset,
+    RestartObservers,
+    SafeEffort(bool),
+}
+
+fn stamp() -> impl Strategy<Value = Stamp> {
+    prop_oneof![
+        12 => Just(Stamp::Step(0.001)),
+        4 => (1e-6..0.05f64).prop_map(Stamp::Step),
+        2 => Just(Stamp::Step(0.0)),
+        2 => (-10.0..0.0f64).prop_map(Stamp::Step),
+        2 => prop_oneof![0.05..10.0f64, 10.0..1e9f64, Just(1e300)].prop_map(Stamp::Step),
+        1 => wild_f64().prop_map(Stamp::At),
+    ]
+}
+
+/// Offsets from the home posture (so that most streams look like an arm moving a little).
+fn offsets() -> impl Strategy<Value = Vec<f64>> {
+    let element = prop_oneof![
+        24 => -0.01..0.01f64,
+        4 => -4.0..4.0f64,
+        1 => -1e6..1e6f64,
+        1 => wild_f64(),
+    ];
+    prop_oneof![
+        30 => prop::collection::vec(element, 6),
+        1 => prop::collection::vec(-0.01..0.01f64, 0..9),
+    ]
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        40 => (stamp(), offsets()).prop_map(|(stamp, dq)| Op::Update { stamp, dq }),
+        1 => Just(Op::Reset),
+        1 => Just(Op::RestartObservers),
+        1 => any::<bool>().prop_map(Op::SafeEffort),
+    ]
+}
+
+fn check_outputs(c: &Controller, what: &str) -> Result<(), TestCaseError> {
+    let o = c.output();
+    for (field, v) in [
+        ("effort", &o.effort),
+        ("tau_ext", &o.tau_ext),
+        ("q_hat", &o.q_hat),
+        ("qd_hat", &o.qd_hat),
+        ("psi_hat", &o.psi_hat),
+    ] {
+        prop_assert_eq!(v.len(), 6, "{}: {}", what, field);
+        prop_assert!(v.iter().all(|x| x.is_finite()), "{what}: {field} not finite: {v:?}");
+    }
+    prop_assert!(
+        o.effort.iter().all(|x| x.abs() <= EFFORT_LIMIT),
+        "{what}: effort beyond the limit: {:?}",
+        o.effort
+    );
+    for (i, w) in o.wrench.iter().enumerate() {
+        prop_assert!(w.is_finite(), "{what}: wrench of arm {i} not finite: {w:?}");
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(384))]
+
+    #[test]
+    fn controller_survives_wild_measurements(
+        estimator in prop::sample::select(vec![EstimatorKind::Spo, EstimatorKind::Momentum]),
+        decoupling in prop::sample::select(vec![Decoupling::Model, Decoupling::Paper]),
+        t0 in prop_oneof![Just(0.0), -1e6..1e6f64],
+        ops in prop::collection::vec(op(), 1..100),
+    ) {
+        let s = setup().clone();
+        let mut control = s.control;
+        control.estimator = estimator;
+        control.decoupling = decoupling;
+        let mut c = Controller::new(s.model, control).expect("controller");
+        let mut t = t0;
+        for (step, op) in ops.iter().enumerate() {
+            match op {
+                Op::Update { stamp, dq } => {
+                    t = match stamp {
+                        Stamp::Step(dt) => t + dt,
+                        Stamp::At(x) => *x,
+                    };
+                    let q: Vec<f64> = if dq.len() == 6 {
+                        HOME.iter().zip(dq).map(|(h, d)| h + d).collect()
+                    } else {
+                        dq.clone()
+                    };
+                    let r = c.update(t, &q).map(|_| ()).map_err(|e| e.to_string());
+                    check_outputs(&c, &format!("step {step}: update({t}, {q:?}) -> {r:?}"))?;
+                    // a refused stamp must not poison the next one
+                    if !t.is_finite() {
+                        t = t0;
+                    }
+                }
+                Op::Reset => {
+                    c.reset();
+                    check_outputs(&c, &format!("step {step}: reset"))?;
+                }
+                Op::RestartObservers => {
+                    c.restart_observers();
+                    check_outputs(&c, &format!("step {step}: restart_observers"))?;
+                }
+                Op::SafeEffort(g) => {
+                    let e = c.safe_effort(*g).to_vec();
+                    prop_assert!(
+                        e.iter().all(|x| x.is_finite() && x.abs() <= EFFORT_LIMIT),
+                        "step {step}: safe_effort({g}) = {e:?}"
+                    );
+                    check_outputs(&c, &format!("step {step}: safe_effort"))?;
+                }
+            }
+        }
+    }
+}
