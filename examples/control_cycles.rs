@@ -6,7 +6,10 @@ use smcspo::params::Case;
 use smcspo::scenario;
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
     let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None).expect("setup");
     let (mut world, mut ctl) = closed_loop::build(&setup, &Default::default()).expect("build");
     let mut meas = Vec::with_capacity(8000);

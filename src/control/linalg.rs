@@ -8,7 +8,12 @@ use nalgebra::DMatrix;
 /// `A` is not positive-definite to working precision.
 pub fn cholesky_solve_in_place(a: &mut DMatrix<f64>, b: &mut [f64]) -> bool {
     let n = b.len();
-    assert!(a.nrows() == n && a.ncols() == n, "cholesky_solve_in_place: {}x{} matrix for {n} values", a.nrows(), a.ncols());
+    assert!(
+        a.nrows() == n && a.ncols() == n,
+        "cholesky_solve_in_place: {}x{} matrix for {n} values",
+        a.nrows(),
+        a.ncols()
+    );
     // Column-major storage: element (i, j) at i + n j. Plain slices let the loops vectorise.
     let m = a.as_mut_slice();
     for j in 0..n {
@@ -63,7 +68,11 @@ mod tests {
             let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5);
             let m = b.transpose() * &b + DMatrix::identity(n, n);
             let rhs: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
-            let expect = m.clone().cholesky().unwrap().solve(&DVector::from_column_slice(&rhs));
+            let expect = m
+                .clone()
+                .cholesky()
+                .unwrap()
+                .solve(&DVector::from_column_slice(&rhs));
             let mut a = m.clone();
             let mut x = rhs.clone();
             assert!(cholesky_solve_in_place(&mut a, &mut x));

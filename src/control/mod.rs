@@ -548,8 +548,10 @@ impl Controller {
             model::forward_kinematics(chain, &mut arm.data, qh);
             match self.params.decoupling {
                 Decoupling::Model => {
-                    arm.inertia.copy_from(model::crba_after_fk(chain, &mut arm.data));
-                    arm.bias.copy_from(model::bias_after_fk(chain, &mut arm.data, vh));
+                    arm.inertia
+                        .copy_from(model::crba_after_fk(chain, &mut arm.data));
+                    arm.bias
+                        .copy_from(model::bias_after_fk(chain, &mut arm.data, vh));
                 }
                 Decoupling::Paper => {
                     arm.inertia.copy_from(&arm.a_nominal);

@@ -52,7 +52,13 @@ pub struct Joint {
 }
 
 impl Joint {
-    pub fn new(name: String, kind: JointKind, axis: Unit<Vector3<f64>>, placement: Pose, limits: Limits) -> Joint {
+    pub fn new(
+        name: String,
+        kind: JointKind,
+        axis: Unit<Vector3<f64>>,
+        placement: Pose,
+        limits: Limits,
+    ) -> Joint {
         let a = axis.into_inner();
         let p = placement.rot;
         Joint {

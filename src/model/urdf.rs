@@ -96,7 +96,9 @@ pub fn build(
         }
         path.reverse();
         let root = link.to_string();
-        chains.push(build_chain(file, arm, tip, &root, &path, &links, &children, gravity)?);
+        chains.push(build_chain(
+            file, arm, tip, &root, &path, &links, &children, gravity,
+        )?);
     }
     // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
     for (i, a) in chains.iter().enumerate() {
@@ -210,7 +212,16 @@ fn build_chain(
         // Links fixed to this one off the path (brackets, sensors, what hangs past the tip)
         // move with the current body: merge them too.
         if let Some(body) = bodies.last_mut() {
-            merge_fixed_branches(file, arm, &j.child.link, &pending, path, children, links, body)?;
+            merge_fixed_branches(
+                file,
+                arm,
+                &j.child.link,
+                &pending,
+                path,
+                children,
+                links,
+                body,
+            )?;
         }
     }
     if joints.is_empty() {

@@ -51,6 +51,11 @@ fn planar_est(w: &Wrench) -> PlanarWrench {
 /// One sample of the record from the loop's state.
 pub fn sample(world: &World, out: &ControlOutput, q_meas: &[f64]) -> Sample {
     let truth: &GroundTruth = world.truth();
+    let wrench_true: Vec<PlanarWrench> = truth
+        .arms
+        .iter()
+        .map(|a| planar(a.wrench_ee.force.into(), a.wrench_ee.torque.into()))
+        .collect();
     Sample {
         t: out.t,
         q_ref: out.q_des.clone(),
@@ -63,17 +68,18 @@ pub fn sample(world: &World, out: &ControlOutput, q_meas: &[f64]) -> Sample {
         tau_ext_true: truth.external_torque.clone(),
         tau_ext_est: out.tau_ext.clone(),
         effort: out.effort.clone(),
-        wrench_true: truth
-            .arms
-            .iter()
-            .map(|a| planar(a.wrench_ee.force.into(), a.wrench_ee.torque.into()))
-            .collect(),
+        external_active: force_acts(&wrench_true),
+        wrench_true,
         wrench_est: out.wrench.iter().map(planar_est).collect(),
-        external_active: truth
-            .arms
-            .iter()
-            .any(|a| a.external_active || a.contact_active),
     }
+}
+
+/// A force acts when a true wrench is not zero: the test the DDS monitor makes from the
+/// ground-truth topics too, so that both records agree.
+pub fn force_acts(wrench_true: &[PlanarWrench]) -> bool {
+    wrench_true
+        .iter()
+        .any(|w| w.force_norm() > 0.0 || w.torque_y != 0.0)
 }
 
 /// Run the scenario and record every control cycle.

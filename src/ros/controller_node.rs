@@ -210,6 +210,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut last_valid = Instant::now();
     let mut stale = true; // until the first message
     let mut received_any = false;
+    let mut last_stamp: Option<f64> = None; // of the last message taken
     let mut ticker = tokio::time::interval(Duration::from_millis(10));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
@@ -254,15 +255,17 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                             let _ = effort_pub.publish(Float64MultiArray::from_vec(effort_msg.clone()));
                             continue;
                         }
-                        if t < prev {
-                            if !stale {
-                                warn_rate_limited!(limiter, "stamp", "joint_states refused: stamp {t} s is before the previous {prev} s");
-                                continue;
-                            }
-                            // Time went back after a silence: the source restarted. Start over.
-                            log::warn!("joint_states stamps restarted at {t} s (was {prev} s): resetting the controller");
-                            ctl.reset();
+                        if t < prev && !stale {
+                            warn_rate_limited!(limiter, "stamp", "joint_states refused: stamp {t} s is before the previous {prev} s");
+                            continue;
                         }
+                    }
+                    // Time went back after a silence: the source restarted (e.g. the
+                    // simulator's ~/reset). Start over, reference included. Our own record of
+                    // the last stamp: the controller forgets its own once stale.
+                    if let Some(prev) = last_stamp.filter(|&p| t < p) {
+                        log::warn!("joint_states stamps restarted at {t} s (was {prev} s): resetting the controller");
+                        ctl.reset();
                     }
                     if stale && received_any {
                         log::info!("joint_states are back: control resumes (observers restart from the measurement)");
@@ -276,6 +279,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                     };
                     stale = false;
                     received_any = true;
+                    last_stamp = Some(t);
                     last_valid = Instant::now();
                     for (m, &k) in effort_msg.iter_mut().zip(&order) {
                         *m = out.effort[k];
@@ -315,6 +319,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {
                         ctl.reset();
+                        last_stamp = None;
                         log::info!("reset: observers and reference start again at the next joint_states");
                         let r = TriggerResponse { success: true, message: "controller reset".into() };
                         if let Err(e) = reset_srv.async_send_response(id, r).await {

@@ -67,7 +67,13 @@ impl LogConfig {
         }
         // RustDDS reports every socket it cannot leave at exit (loopback has no multicast) as
         // an error; nothing a user can act on.
-        if matches("rustdds::network::udp_listener") {
+        // Two more known, harmless reports: ros2-client's own `/clock` reader has the type
+        // builtin_interfaces/Time while every real `/clock` is rosgraph_msgs/Clock (RustDDS calls
+        // that an inconsistent topic), and its spinner complains when stopped twice at exit.
+        if matches("rustdds::network::udp_listener")
+            || matches("rustdds::discovery::discovery_db")
+            || matches("ros2_client::node")
+        {
             return LevelFilter::Off;
         }
         // The middleware warns about peers that leave first (no locators left), which is the

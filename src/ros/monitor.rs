@@ -69,9 +69,7 @@ impl Partial {
             tau_ext_true: self.tau_true.unwrap_or_default(),
             tau_ext_est: self.tau_est.unwrap_or_else(|| vec![0.0; n]),
             effort: tr.effort,
-            external_active: wrench_true
-                .iter()
-                .any(|w| w.force_norm() > 0.0 || w.torque_y != 0.0),
+            external_active: crate::offline::closed_loop::force_acts(&wrench_true),
             wrench_true,
             wrench_est: self
                 .wrench_est

@@ -71,6 +71,12 @@ fn decls() -> ParamDecls {
             "",
             "write round-trip statistics (JSON) here at shutdown",
         )
+        .int(
+            "lockstep_subscribers",
+            1,
+            "lockstep: wait for this many joint_states subscribers (and an effort publisher) before the first step",
+        )
+        .range_i64(0, 100)
 }
 
 /// Round trip from publishing `joint_states` to receiving the effort command.
@@ -316,6 +322,36 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         period
     });
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    if lockstep {
+        // One command per published state: start only once the loop's peers are matched, so
+        // that no state goes unanswered and no command is answered twice.
+        let want = p.i64("lockstep_subscribers").map_err(|e| e.to_string())? as usize;
+        let js_topic = node
+            .names()
+            .resolve_topic("joint_states")
+            .map_err(|e| e.to_string())?;
+        let cmd_topic = node
+            .names()
+            .resolve_topic("joint_effort")
+            .map_err(|e| e.to_string())?;
+        let wait = async {
+            while node.node().subscription_count(&js_topic) < want
+                || node.node().publisher_count(&cmd_topic) < 1
+            {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        };
+        tokio::select! {
+            _ = wait => {}
+            sig = shutdown_signal() => {
+                log::info!("{sig:?} while waiting for peers: shutting down");
+                drop((pubs, cmd_sub, reset_srv));
+                node.shutdown();
+                return Ok(());
+            }
+        }
+    }
     let started = Instant::now();
     pubs.publish(&world, &names, &tips);
 
@@ -362,18 +398,20 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         frozen = !step(&mut world, steps_per_publish);
                         if !frozen {
                             stats.cycles += 1;
+                            last_pub = Instant::now();
+                            answered = false;
                             if !pubs.publish(&world, &names, &tips) {
                                 warn_rate_limited!(limiter, "publish", "a publish failed");
                             }
-                            last_pub = Instant::now();
-                            answered = false;
                         }
                     }
                 }
                 _ = ticker.tick() => {
                     if lockstep {
-                        // Re-announce the state so that a controller that joins late starts.
-                        if last_pub.elapsed() >= Duration::from_millis(100) && !frozen {
+                        // Re-announce the state after a silence, so that a controller that
+                        // (re)joins late starts. Long against a round trip, so no command is
+                        // ever answered twice in a running loop.
+                        if last_pub.elapsed() >= Duration::from_secs(1) && !frozen {
                             pubs.publish(&world, &names, &tips);
                             last_pub = Instant::now();
                             answered = false;
@@ -407,11 +445,11 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         continue;
                     }
                     stats.cycles += 1;
+                    last_pub = Instant::now();
+                    answered = false;
                     if !pubs.publish(&world, &names, &tips) {
                         warn_rate_limited!(limiter, "publish", "a publish failed");
                     }
-                    last_pub = Instant::now();
-                    answered = false;
                 }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {

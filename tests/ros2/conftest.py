@@ -11,8 +11,9 @@ Isolation and safety:
 - Rust processes are always stopped (SIGINT, then SIGKILL after a timeout),
   even when a test fails.
 
-Run: bash launch_scripts/setup_venv.sh && cargo build --release --example ros_probe
+Run: bash launch_scripts/setup_venv.sh && cargo build --release --bins --examples
      && .venv/bin/python -m pytest tests/ros2 -v
+(binaries are looked up in $SMCSPO_BIN_DIR, $CARGO_TARGET_DIR/release, then target/release)
 """
 
 from __future__ import annotations

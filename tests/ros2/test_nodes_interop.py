@@ -164,6 +164,7 @@ def assert_params(params, expected: dict, node: str):
 def test_graph_shows_nodes_topics_and_services(start_nodes, peer, param_client):
     ctl, sim = start_nodes()
     assert peer.has_node(CTL) and peer.has_node(SIM)
+    assert "real time at 1000 Hz" in sim.stderr(), sim.stderr()
 
     expected = {t: ros_type(c) for t, c in
                 {**CONTROLLER_PUBLISHES, **SIM_PUBLISHES, **SIM_SUBSCRIBES}.items()}
@@ -310,25 +311,33 @@ def test_messages_decode_with_reliable_and_best_effort_readers(start_nodes, peer
                 pass
             else:  # pragma: no cover
                 raise AssertionError(type(m))
+        # Sim time never goes back (it stands still at 0 until the first effort command).
         if topic == "/clock":
             t = [secs(c.clock) for c in msgs]
-            assert all(b > a for a, b in zip(t, t[1:])), (where, t)
         else:
             t = [secs(m.header.stamp) for m in msgs if hasattr(m, "header")]
-            assert all(b >= a for a, b in zip(t, t[1:])), (where, t)
+        assert all(b >= a for a, b in zip(t, t[1:])), (where, t)
+    clock = [secs(c.clock) for c in got[("/clock", "reliable")]]
+    assert clock[-1] > clock[0], clock
 
 
-def test_closed_loop_over_dds_tracks_the_reference(start_nodes, peer):
+def test_closed_loop_over_dds_tracks_the_reference(spawn_rust, peer):
     """Simulator (1 kHz, real time) and controller over DDS follow the reference from t = 0.
 
-    The simulator must not run the world before the controller's first command: otherwise
-    the arms fall under gravity during discovery and the loop starts 0.4 rad off at 8 rad/s.
+    The simulator is started first: until the first effort command it must hold the world
+    at its initial state (stamp 0) rather than let the arms fall under gravity, or the
+    controller, discovered 0.1-1 s later, starts 0.4 rad off at 8 rad/s.
     """
-    truth = peer.collect(JointState, "/sim/true_joint_states", QoSProfile(
-        depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT))
-    desired = peer.collect(JointState, "/desired_joint_states", QoSProfile(
-        depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT))
-    start_nodes()
+    deep_be = QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    truth = peer.collect(JointState, "/sim/true_joint_states", deep_be)
+    desired = peer.collect(JointState, "/desired_joint_states", deep_be)
+    start_node(spawn_rust, peer, SIM_EXE, SIM)
+    peer.spin_until(lambda: len(truth) >= 20, 15.0, "20 messages of the simulator alone")
+    for m in truth:
+        assert secs(m.header.stamp) == 0.0, "the world runs without a controller"
+        assert list(m.position) == pytest.approx(HOME, abs=1e-9), list(m.position)
+
+    start_node(spawn_rust, peer, CTL_EXE, CTL)
     peer.spin_until(lambda: desired and secs(desired[-1].header.stamp) > 1.0, 15.0,
                     "1 s of the closed loop")
     by_stamp = {secs(d.header.stamp): d for d in desired}
@@ -339,9 +348,12 @@ def test_closed_loop_over_dds_tracks_the_reference(start_nodes, peer):
                 for m, d in pairs for i, (q, qd) in enumerate(zip(m.position, d.position)))
     assert worst[0] < 0.02, f"tracking error {worst[0]:.3f} rad at t = {worst[1]:.3f} s, " \
                             f"joint {JOINTS[worst[2]]}"
-    # The first command answered the initial state: the controller saw the home pose.
-    first = min(desired, key=lambda d: secs(d.header.stamp))
-    assert list(first.position) == pytest.approx(HOME, abs=0.01), list(first.position)
+    # From its first step on, the world stayed near the home pose (the reference starts
+    # there and moves at most 0.7 rad/s).
+    for m in truth:
+        t = secs(m.header.stamp)
+        if t <= 0.1:
+            assert list(m.position) == pytest.approx(HOME, abs=0.07 * t + 0.01), (t, m.position)
 
 
 # --------------------------------------------------------------------------
@@ -356,14 +368,18 @@ def test_rclpy_replaces_the_simulator(spawn_rust, peer):
     ctl = start_node(spawn_rust, peer, CTL_EXE, CTL)
     deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     efforts: list = []
-    peer.node.create_subscription(Float64MultiArray, "/joint_effort",
-                                  lambda m: efforts.append((time.monotonic(), m)), deep)
-    desired = peer.collect(JointState, "/desired_joint_states", deep)
+    effort_sub = peer.node.create_subscription(
+        Float64MultiArray, "/joint_effort", lambda m: efforts.append((time.monotonic(), m)), deep)
+    desired: list = []
+    desired_sub = peer.node.create_subscription(
+        JointState, "/desired_joint_states", desired.append, deep)
     pub = peer.node.create_publisher(JointState, "/joint_states", 10)
     peer.spin_until(lambda: pub.get_subscription_count() > 0, 10.0,
                     "the controller's joint_states subscription to match")
-    peer.wait_for_topic("/joint_effort", "std_msgs/msg/Float64MultiArray")
-    peer.spin_for(0.3)  # let our effort reader match the controller's writer
+    peer.spin_until(lambda: effort_sub.get_publisher_count() > 0
+                    and desired_sub.get_publisher_count() > 0, 10.0,
+                    "our readers to match the controller's writers")
+    peer.spin_for(0.2)
 
     # The 6 joints shuffled, plus a joint of another robot the controller must ignore.
     rng = random.Random(7)
@@ -405,7 +421,6 @@ def test_rclpy_replaces_the_simulator(spawn_rust, peer):
         assert 0.5 < e[0] < 3.0 and 0.5 < e[3] < 3.0, e  # left/right joint 1
         for i, (x, g) in enumerate(zip(e, gravity)):
             assert abs(x - g) < 0.25 * abs(g) + 0.1, (i, e, gravity)
-    print("efforts (every 25th):", [[round(x, 3) for x in m.data] for m in live[::25]])
     # Over the whole second (the reference moves away from the pose we hold): joint 1 of
     # each arm keeps holding the arm up.
     for m in live:
@@ -448,8 +463,9 @@ def test_parameters_through_standard_services(start_nodes, peer, param_client):
 
     r = params.set("decoupling", "paper")
     assert not r.successful and "decoupling" in r.reason and "startup" in r.reason, r
-    r = params.set("lambda_d", "fast")
-    assert not r.successful and "type" in r.reason.lower(), r
+    for wrong_type in ("fast", 200, True, [1.0]):
+        r = params.set("lambda_d", wrong_type)
+        assert not r.successful and "type" in r.reason.lower(), (wrong_type, r)
     for bad in (0.5, 1e5, float("nan")):
         r = params.set("lambda_d", bad)
         assert not r.successful and "lambda_d" in r.reason, (bad, r)
@@ -496,6 +512,18 @@ def test_reset_services_answer_success(start_nodes, peer):
                     5.0, "joint_states stamps restarting after the simulator's reset")
     peer.spin_until(lambda: any(secs(m.header.stamp) < before for m in desired[n_desired:]),
                     5.0, "the controller following the restarted sim time")
+    wait_for_log(ctl, "joint_states stamps restarted at", peer=peer)
+    # ... reference included: it starts again with the restarted sim time (joint 1 rises by
+    # 0.785 (1 - exp(-t / 1.12 s)) rad from t = 0, less the ~0.1 s the restart takes to see),
+    # rather than from when the controller was reset (0.5 s of the old time).
+    window = lambda: [d for d in desired[n_desired:] if 0.35 <= secs(d.header.stamp) <= 0.5]
+    peer.spin_until(lambda: any(secs(d.header.stamp) > 0.5 for d in desired[n_desired:]), 5.0,
+                    "0.5 s of the restarted sim time")
+    assert window(), ("no desired_joint_states in [0.35, 0.5] s after the reset",
+                      [round(secs(d.header.stamp), 3) for d in desired[n_desired:]], before, len(desired), n_desired)
+    for d in window():
+        rise = d.position[0] - HOME[0]
+        assert 0.1 < rise < 0.3, (secs(d.header.stamp), rise)
     assert ctl.running() and sim.running()
 
 
@@ -532,7 +560,7 @@ def test_params_file_sets_both_nodes(start_nodes, peer, param_client):
         assert_params(param_client(f"/{node}"), expected_values, node)
 
 
-CHANGED = {  # a valid value different from the file's for every key
+CHANGED = {  # a valid value different from the file's for every key (arms: the only valid one)
     "scenario": "II", "arms": ["left:left_ee", "right:right_ee"],
     "decoupling": "paper", "estimator": "momentum", "lambda_d": 150.0, "eps0": 0.02,
     "eps": 2.0, "state_timeout": 0.1, "safe_command": "zero",

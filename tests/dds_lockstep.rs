@@ -1,0 +1,154 @@
+//! Both nodes over loopback DDS on a private domain, case IV in lockstep: the metrics rebuilt
+//! from the topics equal the offline run's (same code, same seed). The processes are started
+//! here and stopped by pid, whatever happens.
+
+use smcspo::offline::closed_loop::{self, LoopOptions};
+use smcspo::offline::report::{compute_metrics, Metrics, RunMeta};
+use smcspo::params::Case;
+use smcspo::ros::args::{NameResolver, RosArgs};
+use smcspo::ros::context::DdsEnv;
+use smcspo::ros::monitor::{Monitor, Until};
+use smcspo::ros::node::RosNode;
+use smcspo::ros::params::ParamDecls;
+use smcspo::scenario;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A child process stopped at drop: SIGINT, then SIGKILL after 5 s.
+struct Proc(Child, &'static str);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let pid = self.0.id().to_string();
+        let _ = Command::new("kill").args(["-INT", &pid]).status();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        eprintln!("{} did not stop on SIGINT: killing", self.1);
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Domains 101..=200 are this test suite's (the Python tests take 1..=100).
+fn domain() -> u16 {
+    101 + (std::process::id() % 100) as u16
+}
+
+fn spawn(bin: &'static str, path: &str, domain: u16, args: &[&str]) -> Proc {
+    let child = Command::new(path)
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {bin}: {e}"));
+    Proc(child, bin)
+}
+
+fn close(name: &str, a: Option<f64>, b: Option<f64>) {
+    match (a, b) {
+        (Some(x), Some(y)) => assert!(
+            (x - y).abs() <= 1e-9 * y.abs().max(1e-12),
+            "{name}: DDS {x} vs offline {y}"
+        ),
+        (x, y) => assert_eq!(x, y, "{name}"),
+    }
+}
+
+fn compare(dds: &Metrics, off: &Metrics) {
+    close(
+        "tracking_rms_rad",
+        Some(dds.tracking_rms_rad),
+        Some(off.tracking_rms_rad),
+    );
+    close(
+        "tracking_max_rad",
+        Some(dds.tracking_max_rad),
+        Some(off.tracking_max_rad),
+    );
+    close(
+        "torque_rmse_nm",
+        Some(dds.torque_rmse_nm),
+        Some(off.torque_rmse_nm),
+    );
+    close("torque_nrmse", dds.torque_nrmse, off.torque_nrmse);
+    close("wrench_rmse_n", dds.wrench_rmse_n, off.wrench_rmse_n);
+    close("wrench_nrmse", dds.wrench_nrmse, off.wrench_nrmse);
+    close("lag_s", dds.lag_s, off.lag_s);
+    close("free_peak_nm", dds.free_peak_nm, off.free_peak_nm);
+}
+
+#[test]
+fn lockstep_over_dds_matches_the_offline_run() {
+    let domain = domain();
+    let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
+    let offline =
+        compute_metrics(&closed_loop::run(&setup, &LoopOptions::default()).unwrap()).unwrap();
+
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let dds = rt.block_on(async {
+        let args = RosArgs::parse(Vec::<String>::new()).unwrap();
+        let names = NameResolver::new("dds_lockstep_test", "/").unwrap();
+        let env = DdsEnv {
+            domain_id: domain,
+            localhost_only: true,
+        };
+        let mut node = RosNode::with_env(&args, names, env, ParamDecls::new(), None).unwrap();
+        let arms = setup.model.chains.iter().map(|c| c.name.clone()).collect();
+        let mon = Monitor::new(&mut node, setup.model.joint_names(), arms).unwrap();
+        node.start_spinner().unwrap();
+        // Controller first, then the simulator: it waits for both of us before its first step.
+        let _ctl = spawn(
+            "smcspo_node",
+            env!("CARGO_BIN_EXE_smcspo_node"),
+            domain,
+            &[],
+        );
+        std::thread::sleep(Duration::from_millis(500));
+        let _sim = spawn(
+            "dual_arm_sim",
+            env!("CARGO_BIN_EXE_dual_arm_sim"),
+            domain,
+            &[
+                "--ros-args",
+                "-p",
+                "mode:=lockstep",
+                "-p",
+                "lockstep_subscribers:=2",
+            ],
+        );
+        let until = Until {
+            sim_time_s: setup.scenario.duration_s,
+            wall_timeout: Duration::from_secs(120),
+            live_every: None,
+        };
+        let run = mon
+            .collect(&until, RunMeta::new("IV", "spo", "model", true))
+            .await;
+        drop(mon);
+        node.shutdown();
+        run
+    });
+    assert!(
+        dds.samples
+            .last()
+            .is_some_and(|s| s.t >= setup.scenario.duration_s),
+        "the DDS run stopped at {:?} s with {} samples",
+        dds.samples.last().map(|s| s.t),
+        dds.samples.len()
+    );
+    let m = compute_metrics(&dds).unwrap();
+    eprintln!("DDS     {}", serde_json::to_string(&m).unwrap());
+    eprintln!("offline {}", serde_json::to_string(&offline).unwrap());
+    compare(&m, &offline);
+}
