@@ -18,6 +18,9 @@ PACKAGES=(
   ros-jazzy-rosgraph-msgs
   ros-jazzy-rcl-interfaces
   pytest
+  # the independent reference for our dynamics (tests/python)
+  pin
+  numpy
 )
 STAMP="$VENV/.smcspo-packages"
 WANT="$(printf '%s\n' "${PACKAGES[@]}")"

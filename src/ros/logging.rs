@@ -312,7 +312,8 @@ mod tests {
         assert_eq!(c.level_for("smcspo::rosx"), LevelFilter::Debug);
         assert_eq!(c.level_for("rustdds::rtps"), LevelFilter::Error);
         assert_eq!(c.level_for("rustdds::discovery::x"), LevelFilter::Info);
-        assert_eq!(c.level_for("ros2_client::node"), LevelFilter::Error);
+        assert_eq!(c.level_for("ros2_client::pubsub"), LevelFilter::Error);
+        assert_eq!(c.level_for("ros2_client::node"), LevelFilter::Off);
         assert_eq!(c.max_level(), LevelFilter::Debug);
         let c =
             LogConfig::from_args(&RosArgs::parse(["--ros-args", "--log-level", "error"]).unwrap());
