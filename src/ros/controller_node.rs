@@ -225,7 +225,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         loop {
             tokio::select! {
                 sig = &mut shutdown => {
-                    log::info!("{sig:?}: shutting down");
+                    log::info!("{}: shutting down", sig.map_or_else(|e| e.to_string(), |s| format!("{s:?}")));
                     break;
                 }
                 Some(msg) = js.next() => {

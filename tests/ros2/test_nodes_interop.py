@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import random
+import re
 import signal
 import subprocess
 import time
@@ -493,8 +494,9 @@ def test_parameters_through_standard_services(start_nodes, peer, param_client):
 
 def test_reset_services_answer_success(start_nodes, peer):
     ctl, sim = start_nodes()
-    states = peer.collect(JointState, "/joint_states", BEST_EFFORT)
-    desired = peer.collect(JointState, "/desired_joint_states", BEST_EFFORT)
+    deep_be = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    states = peer.collect(JointState, "/joint_states", deep_be)
+    desired = peer.collect(JointState, "/desired_joint_states", deep_be)
     peer.spin_until(lambda: states and secs(states[-1].header.stamp) > 0.5, 15.0,
                     "0.5 s of simulated time")
 
@@ -512,18 +514,26 @@ def test_reset_services_answer_success(start_nodes, peer):
                     5.0, "joint_states stamps restarting after the simulator's reset")
     peer.spin_until(lambda: any(secs(m.header.stamp) < before for m in desired[n_desired:]),
                     5.0, "the controller following the restarted sim time")
-    wait_for_log(ctl, "joint_states stamps restarted at", peer=peer)
-    # ... reference included: it starts again with the restarted sim time (joint 1 rises by
-    # 0.785 (1 - exp(-t / 1.12 s)) rad from t = 0, less the ~0.1 s the restart takes to see),
-    # rather than from when the controller was reset (0.5 s of the old time).
-    window = lambda: [d for d in desired[n_desired:] if 0.35 <= secs(d.header.stamp) <= 0.5]
-    peer.spin_until(lambda: any(secs(d.header.stamp) > 0.5 for d in desired[n_desired:]), 5.0,
-                    "0.5 s of the restarted sim time")
-    assert window(), ("no desired_joint_states in [0.35, 0.5] s after the reset",
-                      [round(secs(d.header.stamp), 3) for d in desired[n_desired:]], before, len(desired), n_desired)
-    for d in window():
-        rise = d.position[0] - HOME[0]
-        assert 0.1 < rise < 0.3, (secs(d.header.stamp), rise)
+    err = wait_for_log(ctl, "joint_states stamps restarted at", peer=peer)
+    # ... reference included: it starts again at the first stamp taken after the restart, t0
+    # (joint 1 of case IV rises by pi/4 s((t - t0) / 1.12 s), s(x) = 1 - (1 + x + x^2/2) e^-x),
+    # not from when the controller was reset (0.5 s on the old clock).
+    t0 = float(re.search(r"joint_states stamps restarted at (\S+) s", err).group(1))
+
+    def restarted():
+        return [d for d in desired[n_desired:] if t0 <= secs(d.header.stamp) < before]
+
+    def rise(t):
+        x = (t - t0) / 1.12
+        return math.pi / 4 * (1 - (1 + x + x * x / 2) * math.exp(-x))
+
+    peer.spin_until(lambda: any(secs(d.header.stamp) > t0 + 0.4 for d in restarted()), 5.0,
+                    "0.4 s of the restarted sim time")
+    got = restarted()
+    for d in got:
+        t = secs(d.header.stamp)
+        assert d.position[0] - HOME[0] == pytest.approx(rise(t), abs=1e-9), (t, t0, d.position[0])
+    assert rise(max(secs(d.header.stamp) for d in got)) > 1e-3
     assert ctl.running() and sim.running()
 
 
