@@ -2,8 +2,10 @@
 //!
 //! 1. URDF loading: arbitrary bytes / UTF-8 / XML-ish text, and mutations of the real
 //!    `urdf/dual_arm.urdf` (span deletion and duplication, number replacement, joint type swaps,
-//!    link renames): never a panic, every error names the file and the element, every accepted
-//!    model has positive finite masses and finite, symmetric CRBA / finite ABA.
+//!    link renames, extra links hung off the chain): never a panic, every error names the file
+//!    and the element, every accepted model has positive finite masses and finite, symmetric
+//!    CRBA / finite ABA. Finite but absurd magnitudes (1e70 m offsets) are a known gap, kept as
+//!    `#[ignore]`d tests.
 //! 2. CDR decoding of `JointState` and `Float64MultiArray`: arbitrary bytes never panic; valid
 //!    messages (NaN payloads, infinities, empty arrays, long names) round-trip bit for bit;
 //!    every truncation is a named error.
@@ -293,6 +295,13 @@ fn huge_number_text() -> BoxedStrategy<String> {
 
 fn mutation(numbers: BoxedStrategy<String>) -> impl Strategy<Value = Mutation> {
     let span = prop_oneof![3 => 1usize..16, 2 => 16usize..200, 1 => 200usize..2000];
+    // Mostly plausible numbers, so that one wild value is not hidden behind a parse error.
+    let n = || {
+        prop_oneof![
+            6 => (-1.0..1.0f64).prop_map(|x| format!("{x}")),
+            1 => numbers.clone(),
+        ]
+    };
     let branch = (
         any::<Index>(),
         prop::sample::select(vec![
@@ -303,14 +312,14 @@ fn mutation(numbers: BoxedStrategy<String>) -> impl Strategy<Value = Mutation> {
             "prismatic",
             "floating",
         ]),
-        [numbers.clone(), numbers.clone(), numbers.clone()],
-        [numbers.clone(), numbers.clone(), numbers.clone()],
+        [n(), n(), n()],
+        [n(), n(), n()],
         prop_oneof![
             Just("0.1".to_string()),
             Just("0".to_string()),
             numbers.clone()
         ],
-        numbers.clone(),
+        n(),
     )
         .prop_map(|(parent, joint_type, xyz, rpy, mass, com_x)| {
             Mutation::AddBranch(Branch {
@@ -648,7 +657,7 @@ proptest! {
 }
 
 /// The minimal inputs the mutation properties found, kept as plain regression tests.
-/// A non-finite `<inertial><origin>` (xyz or rpy) is accepted (at 238df63), giving a NaN centre of
+/// A non-finite `<inertial><origin>` (xyz or rpy) is accepted (at 511e603), giving a NaN centre of
 /// mass and NaN dynamics: `link_inertia` checks mass and tensor but not the origin.
 #[test]
 fn urdf_non_finite_inertial_origin_is_refused() {
@@ -672,6 +681,41 @@ fn urdf_non_finite_inertial_origin_is_refused() {
                         "{msg}"
                     );
                 }
+            }
+        }
+    }
+}
+
+/// A fixed link hung off the chain with a non-finite `<origin>` is merged into the moving body
+/// with a NaN inertia (at 511e603): `merge_fixed_branches` does not check the origin.
+#[test]
+fn urdf_non_finite_branch_origin_is_refused() {
+    let end = real_urdf().rfind("</robot>").unwrap();
+    for origin in [
+        "xyz=\"nan 0 0\" rpy=\"0 0 0\"",
+        "xyz=\"0 0 0\" rpy=\"0 inf 0\"",
+    ] {
+        let mut text = real_urdf().to_string();
+        text.insert_str(
+            end,
+            &format!(
+                "<link name=\"sensor\"><inertial><mass value=\"0.1\"/><inertia ixx=\"1e-4\" ixy=\"0\" \
+                 ixz=\"0\" iyy=\"1e-4\" iyz=\"0\" izz=\"1e-4\"/></inertial></link>\
+                 <joint name=\"sensor_joint\" type=\"fixed\"><parent link=\"left_link_2\"/>\
+                 <child link=\"sensor\"/><origin {origin}/></joint>"
+            ),
+        );
+        match build(&text) {
+            Ok(m) => panic!(
+                "accepted a branch at <origin {origin}>: left_joint_2 body com {:?}",
+                m.chains[0].bodies[1].com.as_slice()
+            ),
+            Err(e) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains(URDF_FILE) && msg.contains("joint 'sensor_joint'"),
+                    "{msg}"
+                );
             }
         }
     }

@@ -278,6 +278,13 @@ fn merge_fixed_branches(
             });
         }
         let at = placement.compose(&Pose::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0));
+        if !at.trans.iter().chain(at.rot.iter()).all(|x| x.is_finite()) {
+            return Err(ModelError::Invalid {
+                file: file.to_string(),
+                element: format!("joint '{}'", c.name),
+                reason: "<origin> is not finite".into(),
+            });
+        }
         let child = links[c.child.link.as_str()];
         *body = body.add(&link_inertia(file, child)?.transformed(&at));
         merge_fixed_branches(file, arm, &c.child.link, &at, path, children, links, body)?;
@@ -298,8 +305,14 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
     let tensor = Matrix3::new(
         t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
     );
-    if !m.is_finite() || !tensor.iter().all(|x| x.is_finite()) {
-        return Err(err("mass and inertia must be finite".into()));
+    if !m.is_finite()
+        || !tensor
+            .iter()
+            .chain(&i.origin.xyz.0)
+            .chain(&i.origin.rpy.0)
+            .all(|x| x.is_finite())
+    {
+        return Err(err("mass, inertia and origin must be finite".into()));
     }
     if m < 0.0 {
         return Err(err(format!("<mass value=\"{m}\"> must be positive")));
