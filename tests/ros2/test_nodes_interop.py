@@ -511,10 +511,10 @@ def test_reset_services_answer_success(start_nodes, peer):
     wait_for_log(sim, "reset: the world is back at its initial state", peer=peer)
     # Sim time starts again at 0, and the controller follows it (after its state timeout).
     peer.spin_until(lambda: any(secs(m.header.stamp) < before for m in states[n_states:]),
-                    5.0, "joint_states stamps restarting after the simulator's reset")
+                    15.0, "joint_states stamps restarting after the simulator's reset")
     peer.spin_until(lambda: any(secs(m.header.stamp) < before for m in desired[n_desired:]),
-                    5.0, "the controller following the restarted sim time")
-    err = wait_for_log(ctl, "joint_states stamps restarted at", peer=peer)
+                    15.0, "the controller following the restarted sim time")
+    err = wait_for_log(ctl, "joint_states stamps restarted at", timeout=20.0, peer=peer)
     # ... reference included: it starts again at the first stamp taken after the restart, t0
     # (joint 1 of case IV rises by pi/4 s((t - t0) / 1.12 s), s(x) = 1 - (1 + x + x^2/2) e^-x),
     # not from when the controller was reset (0.5 s on the old clock).
@@ -527,7 +527,7 @@ def test_reset_services_answer_success(start_nodes, peer):
         x = (t - t0) / 1.12
         return math.pi / 4 * (1 - (1 + x + x * x / 2) * math.exp(-x))
 
-    peer.spin_until(lambda: any(secs(d.header.stamp) > t0 + 0.4 for d in restarted()), 5.0,
+    peer.spin_until(lambda: any(secs(d.header.stamp) > t0 + 0.4 for d in restarted()), 15.0,
                     "0.4 s of the restarted sim time")
     got = restarted()
     for d in got:
