@@ -15,7 +15,6 @@ use super::params::{ParamDecls, ParamValues};
 use super::qos;
 use super::shutdown::shutdown_signal;
 use crate::control::{estimator::EstimatorKind, spo::JointDesign, Controller, Decoupling};
-use crate::model::{self, Model};
 use crate::params::Case;
 use crate::scenario;
 use crate::warn_rate_limited;
@@ -145,7 +144,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = load_model(&p, &desc_sub).await?;
+    let model = super::robot_description::load_model(&p, &desc_sub).await?;
     drop(desc_sub);
     let model_joints = model.joint_names();
     let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
@@ -363,41 +362,6 @@ fn apply_live(ctl: &mut Controller, p: &ParamValues) {
         if k != ctl.params().estimator {
             ctl.set_estimator(k);
             log::info!("estimator changed to {}", k.as_str());
-        }
-    }
-}
-
-/// The model from `robot_description_file`, or from `/robot_description` when that is empty.
-async fn load_model(
-    p: &ParamValues,
-    desc: &ros2_client::Subscription<StringMsg>,
-) -> Result<Model, String> {
-    let arms_raw = p.string_array("arms").map_err(|e| e.to_string())?.to_vec();
-    let arms: Vec<(String, String)> = arms_raw
-        .iter()
-        .map(|a| {
-            a.split_once(':')
-                .map(|(n, t)| (n.to_string(), t.to_string()))
-                .ok_or_else(|| format!("parameter 'arms': '{a}' is not NAME:TIP_LINK"))
-        })
-        .collect::<Result<_, _>>()?;
-    let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-    let file = p.str("robot_description_file").map_err(|e| e.to_string())?;
-    if !file.is_empty() {
-        return model::load_file(std::path::Path::new(file), &spec, model::GRAVITY)
-            .map_err(|e| format!("parameter 'robot_description_file': {e}"));
-    }
-    log::info!("robot_description_file is empty: waiting for /robot_description");
-    let stream = desc.async_stream();
-    let mut stream = std::pin::pin!(stream);
-    loop {
-        match stream.next().await {
-            Some(Ok((m, _))) => {
-                return model::build("/robot_description", &m.data, &spec, model::GRAVITY)
-                    .map_err(|e| e.to_string())
-            }
-            Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
-            None => return Err("/robot_description: subscription ended".into()),
         }
     }
 }

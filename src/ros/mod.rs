@@ -16,6 +16,7 @@ pub mod msgs;
 pub mod node;
 pub mod params;
 pub mod qos;
+pub mod robot_description;
 pub mod shutdown;
 pub mod sim_node;
 

@@ -10,10 +10,9 @@ use super::msgs::{
     Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse, WrenchStamped,
 };
 use super::node::RosNode;
-use super::params::{ParamDecls, ParamValues};
+use super::params::ParamDecls;
 use super::qos;
 use super::shutdown::shutdown_signal;
-use crate::model::{self, Model};
 use crate::params::Case;
 use crate::scenario;
 use crate::sim::World;
@@ -184,44 +183,6 @@ impl Publishers {
     }
 }
 
-fn arms_of(p: &ParamValues) -> Result<Vec<(String, String)>, String> {
-    p.string_array("arms")
-        .map_err(|e| e.to_string())?
-        .iter()
-        .map(|a| {
-            a.split_once(':')
-                .map(|(n, t)| (n.to_string(), t.to_string()))
-                .ok_or_else(|| format!("parameter 'arms': '{a}' is not NAME:TIP_LINK"))
-        })
-        .collect()
-}
-
-async fn model_from(
-    p: &ParamValues,
-    desc: &ros2_client::Subscription<StringMsg>,
-) -> Result<Model, String> {
-    let arms = arms_of(p)?;
-    let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-    let file = p.str("robot_description_file").map_err(|e| e.to_string())?;
-    if !file.is_empty() {
-        return model::load_file(std::path::Path::new(file), &spec, model::GRAVITY)
-            .map_err(|e| format!("parameter 'robot_description_file': {e}"));
-    }
-    log::info!("robot_description_file is empty: waiting for /robot_description");
-    let stream = desc.async_stream();
-    let mut stream = std::pin::pin!(stream);
-    loop {
-        match stream.next().await {
-            Some(Ok((m, _))) => {
-                return model::build("/robot_description", &m.data, &spec, model::GRAVITY)
-                    .map_err(|e| e.to_string())
-            }
-            Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
-            None => return Err("/robot_description: subscription ended".into()),
-        }
-    }
-}
-
 /// Run the node until SIGINT/SIGTERM.
 pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut node = RosNode::new(&args, NODE_NAME, "/", decls(), None).map_err(|e| e.to_string())?;
@@ -247,7 +208,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = model_from(&p, &desc_sub).await?;
+    let model = super::robot_description::load_model(&p, &desc_sub).await?;
     drop(desc_sub);
     let names = model.joint_names();
     let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
