@@ -240,7 +240,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         apply_live(&mut ctl, &live.snapshot());
                     }
                     if let Err(e) = input.positions(&msg, &mut q) {
-                        warn_rate_limited!(limiter, "invalid", "joint_states refused: {e}");
+                        warn_rate_limited!(limiter, e.kind(), "joint_states refused: {e}");
                         continue;
                     }
                     let t = time_to_secs_f64(msg.header.stamp);

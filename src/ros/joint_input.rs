@@ -29,6 +29,29 @@ pub enum JointStateError {
     Stale { stamp: f64, previous: f64 },
 }
 
+impl JointStateError {
+    /// The class of the fault, as a rate-limiter key: each class gets its own warnings, so
+    /// that a stream of one kind of fault cannot hide another kind.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            JointStateError::Empty => "empty",
+            JointStateError::Length { field, .. } => match *field {
+                "position" => "length position",
+                "velocity" => "length velocity",
+                _ => "length effort",
+            },
+            JointStateError::Duplicate(_) => "duplicate",
+            JointStateError::Missing(_) => "missing",
+            JointStateError::NonFinite { field, .. } => match *field {
+                "position" => "non-finite position",
+                "velocity" => "non-finite velocity",
+                _ => "non-finite effort",
+            },
+            JointStateError::Stale { .. } => "stale",
+        }
+    }
+}
+
 /// Maps `joint_states` (any order, any extra joints of other robots) onto the model's joints.
 #[derive(Clone, Debug)]
 pub struct JointInput {
@@ -135,6 +158,16 @@ pub enum CommandError {
     NonFinite { joint: String, value: f64 },
 }
 
+impl CommandError {
+    /// The class of the fault, as a rate-limiter key (see [`JointStateError::kind`]).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            CommandError::Length { .. } => "command length",
+            CommandError::NonFinite { .. } => "command non-finite",
+        }
+    }
+}
+
 /// Reorder an effort command given in `order` (indices into model order) into model order.
 pub fn command_to_model(
     data: &[f64],
@@ -238,6 +271,56 @@ mod tests {
         assert!(ji.positions(&m, &mut out).is_err());
         m.velocity.clear();
         ji.positions(&m, &mut out).unwrap();
+    }
+
+    #[test]
+    fn each_class_of_fault_has_its_own_key() {
+        let mut ji = JointInput::new(names());
+        let mut out = [0.0; 3];
+        let mut bad = vec![
+            msg(&[], &[]),
+            msg(&["a", "b", "c"], &[1.0, 2.0]),
+            msg(&["a", "b", "b"], &[1.0, 2.0, 3.0]),
+            msg(&["a", "b"], &[1.0, 2.0]),
+            msg(&["a", "b", "c"], &[1.0, f64::NAN, 3.0]),
+        ];
+        for field in ["velocity", "effort"] {
+            let mut m = msg(&["a", "b", "c"], &[1.0, 2.0, 3.0]);
+            let v = if field == "velocity" {
+                &mut m.velocity
+            } else {
+                &mut m.effort
+            };
+            *v = vec![0.0];
+            bad.push(m.clone());
+            let v = if field == "velocity" {
+                &mut m.velocity
+            } else {
+                &mut m.effort
+            };
+            *v = vec![0.0, f64::INFINITY, 0.0];
+            bad.push(m);
+        }
+        let mut keys: Vec<&str> = bad
+            .iter()
+            .map(|m| ji.positions(m, &mut out).unwrap_err().kind())
+            .collect();
+        keys.push(
+            JointStateError::Stale {
+                stamp: 0.0,
+                previous: 1.0,
+            }
+            .kind(),
+        );
+        let n = keys.len();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), n, "{keys:?}");
+        let order = [0, 1, 2];
+        let n3 = names();
+        let a = command_to_model(&[1.0], &order, &n3, &mut out).unwrap_err();
+        let b = command_to_model(&[1.0, f64::NAN, 0.0], &order, &n3, &mut out).unwrap_err();
+        assert_ne!(a.kind(), b.kind());
     }
 
     #[test]

@@ -338,7 +338,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         }
                     };
                     if let Err(e) = command_to_model(&m.data, &order, &names, &mut cmd) {
-                        warn_rate_limited!(limiter, "cmd", "joint_effort refused, holding the last valid command: {e}");
+                        warn_rate_limited!(limiter, e.kind(), "joint_effort refused, holding the last valid command: {e}");
                         continue;
                     }
                     if let Err(e) = world.set_command(&cmd) {
