@@ -119,6 +119,16 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         Some(hook),
     )
     .map_err(|e| e.to_string())?;
+    // Whatever `serve` returns, leave the graph in order: a participant dropped right after it
+    // was created (a bad URDF or `joints`) otherwise races its own discovery thread and prints
+    // middleware errors after ours.
+    let result = serve(&mut node, &fqn, &ctl_file).await;
+    node.shutdown();
+    result
+}
+
+/// The node's life once it exists: the model, the endpoints, the loop until SIGINT/SIGTERM.
+async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), String> {
     let p = node.params().clone();
     let get_s = |n: &str| p.str(n).map(str::to_string).map_err(|e| e.to_string());
     let case: Case = get_s("scenario")?
@@ -155,7 +165,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
     let scen =
         scenario::load_scenario(&scenario::scenario_file(case)).map_err(|e| e.to_string())?;
-    let mut cp = scenario::control_params(&model, std::path::Path::new(&ctl_file), &scen)?;
+    let mut cp = scenario::control_params(&model, std::path::Path::new(ctl_file), &scen)?;
     cp.decoupling = decoupling;
     cp.estimator = estimator;
     cp.design.lambda_d = p.f64("lambda_d").map_err(|e| e.to_string())?;
@@ -329,16 +339,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
             }
         }
     }
-    drop((
-        effort_pub,
-        wrench_pubs,
-        ext_pub,
-        des_pub,
-        est_pub,
-        js_sub,
-        reset_srv,
-    ));
-    node.shutdown();
+    // The endpoints drop here, before the node shuts down (they keep the participant alive).
     Ok(())
 }
 

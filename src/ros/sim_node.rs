@@ -186,6 +186,14 @@ impl Publishers {
 /// Run the node until SIGINT/SIGTERM.
 pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut node = RosNode::new(&args, NODE_NAME, "/", decls(), None).map_err(|e| e.to_string())?;
+    // Whatever `serve` returns, leave the graph in order (see the controller node).
+    let result = serve(&mut node).await;
+    node.shutdown();
+    result
+}
+
+/// The node's life once it exists: the world, the endpoints, the loop until SIGINT/SIGTERM.
+async fn serve(node: &mut RosNode) -> Result<(), String> {
     let p = node.params().clone();
     let s = |n: &str| p.str(n).map(str::to_string).map_err(|e| e.to_string());
     let f = |n: &str| p.f64(n).map_err(|e| e.to_string());
@@ -307,8 +315,6 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
             _ = wait => {}
             sig = shutdown_signal() => {
                 log::info!("{sig:?} while waiting for peers: shutting down");
-                drop((pubs, cmd_sub, reset_srv));
-                node.shutdown();
                 return Ok(());
             }
         }
@@ -442,8 +448,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
             log::error!("parameter 'stats_file': cannot write '{stats_file}': {e}");
         }
     }
-    drop((pubs, cmd_sub, reset_srv));
-    node.shutdown();
+    // The endpoints drop here, before the node shuts down (they keep the participant alive).
     Ok(())
 }
 
