@@ -68,8 +68,14 @@ fn decls() -> ParamDecls {
         .string(
             "stats_file",
             "",
-            "write round-trip statistics (JSON) here at shutdown",
+            "write round-trip statistics (JSON) here every 5 s and at shutdown",
         )
+        .double(
+            "loop_period",
+            0.0,
+            "real time: start the world again at t = 0 every this many s of sim time, waiting for the controller as at start (0: never)",
+        )
+        .range_f64(0.0, 1e6)
         .int(
             "lockstep_subscribers",
             1,
@@ -77,6 +83,9 @@ fn decls() -> ParamDecls {
         )
         .range_i64(0, 100)
 }
+
+/// How often a running simulator rewrites `stats_file` (a soak reads it as it goes).
+const STATS_EVERY: Duration = Duration::from_secs(5);
 
 /// Round trip from publishing `joint_states` to receiving the effort command.
 #[derive(Serialize, Debug, Default)]
@@ -91,6 +100,31 @@ pub struct LoopStats {
     pub wall_s: f64,
     pub sim_time_s: f64,
     pub steps_per_s: f64,
+    /// Times the world started again at t = 0 (`loop_period`).
+    pub scenario_loops: u64,
+}
+
+impl LoopStats {
+    /// Fill in the derived figures and write them as one JSON line to `file` (if not empty),
+    /// through a temporary file and a rename, so that a reader never sees half of it.
+    fn write(&mut self, hist: &Histogram, started: Instant, sim_time_s: f64, file: &str) -> String {
+        self.wall_s = started.elapsed().as_secs_f64();
+        self.sim_time_s = sim_time_s;
+        self.steps_per_s = self.cycles as f64 / self.wall_s.max(1e-9);
+        self.round_trip_p50_us = hist.quantile(0.5);
+        self.round_trip_p99_us = hist.quantile(0.99);
+        self.round_trip_max_us = hist.max_us;
+        let json = serde_json::to_string(self).unwrap_or_default();
+        if !file.is_empty() {
+            let tmp = format!("{file}.tmp");
+            if let Err(e) =
+                std::fs::write(&tmp, format!("{json}\n")).and_then(|()| std::fs::rename(&tmp, file))
+            {
+                log::error!("parameter 'stats_file': cannot write '{file}': {e}");
+            }
+        }
+        json
+    }
 }
 
 /// Latency histogram in 1 µs bins, preallocated (no allocation per sample).
@@ -212,6 +246,7 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
     let rate_hz = f("rate_hz")?;
     let command_timeout = Duration::from_secs_f64(f("command_timeout")?);
     let stats_file = s("stats_file")?;
+    let loop_period = f("loop_period")?;
 
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
@@ -320,6 +355,7 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
         }
     }
     let started = Instant::now();
+    let mut last_stats = started;
     pubs.publish(&world, &names, &tips);
 
     {
@@ -385,6 +421,10 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
                         }
                         continue;
                     }
+                    if !stats_file.is_empty() && last_stats.elapsed() >= STATS_EVERY {
+                        last_stats = Instant::now();
+                        stats.write(&hist, started, world.time(), &stats_file);
+                    }
                     if last_cmd.is_none() {
                         // No controller yet: hold the world at its initial state instead of
                         // letting the arms fall under gravity while discovery runs (0.1-1 s),
@@ -400,6 +440,24 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
                         );
                         let _ = world.set_command(&zero);
                         holding_zero = true;
+                    }
+                    if loop_period > 0.0 && world.time() >= loop_period - 0.5 * world.dt() {
+                        // The scenario again from its start, as at start-up: the world holds its
+                        // initial state until the controller (which sees the stamps restart)
+                        // commands it.
+                        world.reset();
+                        frozen = false;
+                        last_cmd = None;
+                        holding_zero = false;
+                        answered = true;
+                        stats.scenario_loops += 1;
+                        log::info!(
+                            "loop_period: {loop_period} s done ({} times): the world starts again at t = 0",
+                            stats.scenario_loops
+                        );
+                        pubs.publish(&world, &names, &tips);
+                        last_pub = Instant::now();
+                        continue;
                     }
                     if frozen {
                         continue;
@@ -435,19 +493,8 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
             }
         }
     }
-    stats.wall_s = started.elapsed().as_secs_f64();
-    stats.sim_time_s = world.time();
-    stats.steps_per_s = stats.cycles as f64 / stats.wall_s.max(1e-9);
-    stats.round_trip_p50_us = hist.quantile(0.5);
-    stats.round_trip_p99_us = hist.quantile(0.99);
-    stats.round_trip_max_us = hist.max_us;
-    let json = serde_json::to_string(&stats).unwrap_or_default();
+    let json = stats.write(&hist, started, world.time(), &stats_file);
     log::info!("loop statistics: {json}");
-    if !stats_file.is_empty() {
-        if let Err(e) = std::fs::write(&stats_file, format!("{json}\n")) {
-            log::error!("parameter 'stats_file': cannot write '{stats_file}': {e}");
-        }
-    }
     // The endpoints drop here, before the node shuts down (they keep the participant alive).
     Ok(())
 }
