@@ -80,6 +80,9 @@ impl Partial {
     }
 }
 
+/// A stamp this much older than the newest one means the simulation started again (s).
+const RESTART_S: f64 = 0.5;
+
 fn key(t: Time) -> i64 {
     (time_to_secs_f64(t) * 1e9).round() as i64
 }
@@ -189,6 +192,8 @@ impl Monitor {
         let deadline = tokio::time::sleep(until.wall_timeout);
         let mut deadline = std::pin::pin!(deadline);
         let mut tick = tokio::time::interval(Duration::from_millis(50));
+        // Newest stamp (ns) that arrived in this run.
+        let mut newest: Option<i64> = None;
 
         loop {
             // One message from whichever topic has one.
@@ -204,6 +209,19 @@ impl Monitor {
                 Some((i, m)) = next_wrench(&mut w_est) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_est[i] = Some(planar_of(&m)); Some(k) }
                 Some((i, m)) = next_wrench(&mut w_true) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(planar_of(&m)); Some(k) }
             };
+            // The simulator started again at t = 0 (~/reset, loop_period, a new process): so
+            // does the record, without what is left of the old run. Told by the stamps of what
+            // arrives, before anything is dropped as old below.
+            if let Some(k) = arrived {
+                let restart_ns = (RESTART_S * 1e9) as i64;
+                if newest.is_some_and(|n| k < n - restart_ns) {
+                    samples.clear();
+                    partial.retain(|k2, _| *k2 <= k + restart_ns);
+                    newest = Some(k);
+                } else {
+                    newest = Some(newest.map_or(k, |n| n.max(k)));
+                }
+            }
             // A sample is final when it is complete and either has its estimates or a later
             // sample already does (the controller withheld them).
             let newest_with_estimates = partial
@@ -227,7 +245,10 @@ impl Monitor {
                         continue; // a re-announced state
                     }
                     samples.push(p.into_sample(t, n));
-                    done |= t >= until.sim_time_s;
+                    // A run ends at sim_time_s, once it has begun before it: the tail of the
+                    // previous run (the simulator goes past sim_time_s before it starts again)
+                    // is not a run.
+                    done |= t >= until.sim_time_s && samples[0].t < until.sim_time_s;
                 }
             }
             // Old fragments (a lost message) must not pile up.
@@ -285,10 +306,17 @@ pub fn live_line(s: &Sample, arms: &[String]) -> String {
     line
 }
 
-/// `smcspo_monitor [--duration S] [--quiet] [--out DIR] [--ros-args ...]`: watch the pair, print
-/// a live line every 0.5 s, and at the end the metrics as one JSON line (the offline tool's).
+/// `smcspo_monitor [--duration S] [--runs N] [--noise on|off] [--quiet] [--out DIR]
+/// [--ros-args ...]`: watch
+/// the pair, print a live line every 0.5 s, and at the end the metrics as one JSON line (the
+/// offline tool's). `--runs N` records N runs one after the other (0: until SIGINT), each from
+/// the simulator's t = 0 (it starts again after ~/reset or with `loop_period`) to `--duration`,
+/// and prints one line of metrics per run (`{"error": ...}` for a run without samples).
+/// `--noise` only records the simulator's setting in the metrics (default on).
 pub async fn run(args: super::args::RosArgs) -> Result<(), String> {
     let mut duration = 10.0;
+    let mut runs: u64 = 1;
+    let mut noise = true;
     let mut quiet = false;
     let mut out: Option<std::path::PathBuf> = None;
     let mut it = args.program_args.iter();
@@ -301,14 +329,30 @@ pub async fn run(args: super::args::RosArgs) -> Result<(), String> {
                     .filter(|d| d.is_finite() && *d > 0.0)
                     .ok_or("--duration: expected a positive number of seconds")?
             }
+            "--runs" => {
+                runs = it
+                    .next()
+                    .and_then(|v| v.parse::<u64>().ok())
+                    .ok_or("--runs: expected a number of runs (0: until SIGINT)")?
+            }
+            "--noise" => {
+                noise = match it.next().map(String::as_str) {
+                    Some("on") => true,
+                    Some("off") => false,
+                    _ => return Err("--noise: expected on or off (the simulator's)".into()),
+                }
+            }
             "--quiet" => quiet = true,
             "--out" => out = Some(it.next().ok_or("--out: expected a directory")?.into()),
             other => {
                 return Err(format!(
-                    "unknown argument '{other}' (expected --duration S, --quiet, --out DIR)"
+                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR)"
                 ))
             }
         }
+    }
+    if runs != 1 && out.is_some() {
+        return Err("--out writes one run: use it with --runs 1".into());
     }
     let model =
         crate::scenario::load_model(&crate::scenario::default_urdf(), &crate::scenario::DUAL_ARM)?;
@@ -332,23 +376,37 @@ pub async fn run(args: super::args::RosArgs) -> Result<(), String> {
             Some(Duration::from_millis(500))
         },
     };
-    let run = tokio::select! {
-        r = mon.collect(&until, RunMeta::new("dds", "spo", "model", true)) => r,
-        _ = super::shutdown::shutdown_signal() => return Ok(()),
-    };
-    let result = if run.samples.len() < 2 {
-        Err(format!(
-            "received {} complete samples: are both nodes running on this domain?",
-            run.samples.len()
-        ))
-    } else {
-        let m = crate::offline::report::compute_metrics(&run).map_err(|e| e.to_string())?;
-        if let Some(dir) = out {
-            crate::offline::report::write_run_report(&run, &dir).map_err(|e| e.to_string())?;
+    // One signal future for all the runs: a SIGINT between two of them is not lost.
+    let shutdown = super::shutdown::shutdown_signal();
+    let mut shutdown = std::pin::pin!(shutdown);
+    let mut result = Ok(());
+    let mut i = 0;
+    while runs == 0 || i < runs {
+        i += 1;
+        let run = tokio::select! {
+            r = mon.collect(&until, RunMeta::new("dds", "spo", "model", noise)) => r,
+            _ = &mut shutdown => break,
+        };
+        let metrics = if run.samples.len() < 2 {
+            Err(format!(
+                "received {} complete samples: are both nodes running on this domain?",
+                run.samples.len()
+            ))
+        } else {
+            crate::offline::report::compute_metrics(&run).map_err(|e| e.to_string())
+        };
+        let written = match (&metrics, &out) {
+            (Ok(_), Some(dir)) => crate::offline::report::write_run_report(&run, dir)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+            _ => Ok(()),
+        };
+        match metrics.and_then(|m| written.map(|()| m)) {
+            Ok(m) => println!("{}", serde_json::to_string(&m).unwrap_or_default()),
+            Err(e) if runs == 1 => result = Err(e),
+            Err(e) => println!("{}", serde_json::json!({ "error": e })),
         }
-        println!("{}", serde_json::to_string(&m).map_err(|e| e.to_string())?);
-        Ok(())
-    };
+    }
     drop(mon);
     node.shutdown();
     result
