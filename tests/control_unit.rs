@@ -14,7 +14,10 @@ fn controller() -> Controller {
     Controller::new(s.model, s.control).unwrap()
 }
 
-const HOME: [f64; 6] = [-1.5707963, 1.5707963, 0.0, -1.5707963, 1.5707963, 0.0];
+const HOME: [f64; 6] = {
+    use std::f64::consts::FRAC_PI_2;
+    [-FRAC_PI_2, FRAC_PI_2, 0.0, -FRAC_PI_2, FRAC_PI_2, 0.0]
+};
 
 fn all_finite(c: &Controller) -> bool {
     let o = c.output();

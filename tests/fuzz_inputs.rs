@@ -1179,7 +1179,10 @@ fn setup() -> &'static scenario::Setup {
     })
 }
 
-const HOME: [f64; 6] = [-1.5707963, 1.5707963, 0.0, -1.5707963, 1.5707963, 0.0];
+const HOME: [f64; 6] = {
+    use std::f64::consts::FRAC_PI_2;
+    [-FRAC_PI_2, FRAC_PI_2, 0.0, -FRAC_PI_2, FRAC_PI_2, 0.0]
+};
 const EFFORT_LIMIT: f64 = 10.0;
 
 #[derive(Clone, Debug)]

@@ -158,7 +158,7 @@ async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), Stri
     drop(desc_sub);
     let model_joints = model.joint_names();
     let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
-        j if j.is_empty() => model_joints.clone(),
+        [] => model_joints.clone(),
         j => j.to_vec(),
     };
     let order =
