@@ -130,6 +130,9 @@ def controller_peer(peer, recorder) -> object:
     return pub
 
 
+LAST_SENT = [0.0]  # time.monotonic() of the last publish of send_and_wait_answer
+
+
 def send_and_wait_answer(peer, pub, msg, efforts, what: str, ignore=lambda e: False):
     """Publish one joint_states and spin until one more effort arrives (lockstep); returns it.
 
@@ -140,6 +143,7 @@ def send_and_wait_answer(peer, pub, msg, efforts, what: str, ignore=lambda e: Fa
     """
     n = len(efforts)
     for attempt in range(2):
+        LAST_SENT[0] = time.monotonic()
         pub.publish(msg)
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline:
@@ -342,6 +346,7 @@ def stale_run(peer, pub, names, pos, rec, silence: bool, ignore):
 
     def hook(k, ns, answers):
         if silence and k == K_STOP:
+            times["sent"] = LAST_SENT[0]  # the controller took it after this
             times["stop"] = time.monotonic()
             peer.spin_for(SILENCE_S)
             times["resume"] = time.monotonic()
@@ -349,7 +354,7 @@ def stale_run(peer, pub, names, pos, rec, silence: bool, ignore):
     answers = lockstep(peer, pub, names, pos, N_STALE, rec.efforts, hook,
                        lambda k, e: silence and k > K_STOP and ignore(e))
     peer.spin_for(0.2)
-    return answers, times.get("stop"), times.get("resume")
+    return answers, times.get("sent"), times.get("stop"), times.get("resume")
 
 
 def stale_setup(spawn_rust, peer, safe: str):
@@ -391,11 +396,11 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
     """
     ctl, rec, pub, is_safe = stale_setup(spawn_rust, peer, safe)
     names, pos = JOINTS, HOME
-    clean, _, _ = stale_run(peer, pub, names, pos, rec, False, is_safe)
+    clean, _, _, _ = stale_run(peer, pub, names, pos, rec, False, is_safe)
     ext_clean = {stamp_ns(m.header.stamp): list(m.effort) for _, m in rec.ext}
     reset_controller(peer, ctl)
     n_eff, n_ext, n_w = len(rec.efforts), len(rec.ext), len(rec.wrenches)
-    answers, t_stop, t_resume = stale_run(peer, pub, names, pos, rec, True, is_safe)
+    answers, t_sent, t_stop, t_resume = stale_run(peer, pub, names, pos, rec, True, is_safe)
     rec.check_all_finite()
     stamps = [T0_NS + k * STEP_NS for k in range(N_STALE)]
 
@@ -409,7 +414,7 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
     silence = [(t, e) for t, e in rec.efforts[n_eff:] if t_stop < t <= t_resume]
     first_safe = next((t for t, e in silence if is_safe(e)), None)
     assert first_safe is not None, silence[-3:]
-    assert t_stop + 0.05 - 1e-3 <= first_safe <= t_stop + 0.05 + 0.25, first_safe - t_stop
+    assert t_sent + 0.05 <= first_safe <= t_stop + 0.05 + 0.25, (first_safe - t_sent, t_stop)
     held = [e for t, e in silence if t >= first_safe]
     assert len(held) >= 8 and all(is_safe(e) for e in held), (len(held), held[:3])
 
@@ -451,9 +456,9 @@ def test_stale_input_resumes_without_a_spike(spawn_rust, peer):
     """The first commands after the silence of test_stale_input_gives_the_safe_command_then_resumes
     differ from the run without it by no more than the run's own change per message."""
     ctl, rec, pub, is_safe = stale_setup(spawn_rust, peer, "gravity")
-    clean, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, False, is_safe)
+    clean, _, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, False, is_safe)
     reset_controller(peer, ctl)
-    answers, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, True, is_safe)
+    answers, _, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, True, is_safe)
     assert answers[:K_STOP + 1] == clean[:K_STOP + 1]
     per_step = max(abs(a - b) for k in range(K_STOP - 5, K_STOP + 5)
                    for a, b in zip(clean[k + 1], clean[k]))
@@ -590,11 +595,12 @@ def test_controller_killed_the_sim_falls_to_zero_effort_then_resumes(start_nodes
     peer.spin_until(lambda: states.msgs and secs(states.msgs[-1][1].header.stamp) > t_last + 0.6,
                     20.0, "0.6 s of the simulator alone")
 
-    # Zero effort command_timeout after the last command (the log's wall clock against the
-    # kill; the sim's last command came at most a few ms before it).
+    # Zero effort soon after the kill (the log's wall clock): command_timeout after the last
+    # command, which came before the kill (how long before is not known here: the exact hold
+    # is test_sim_refuses_bad_effort_commands_holds_the_last_then_zero's).
     line = next(ln for ln in err.splitlines() if "no effort command for 100 ms" in ln)
     t_zero_wall = float(re.search(r"\[(\d+\.\d+)\]", line).group(1))
-    assert 0.09 <= t_zero_wall - t_kill_wall <= 0.35, t_zero_wall - t_kill_wall
+    assert 0.0 < t_zero_wall - t_kill_wall <= 0.1 + 0.25, t_zero_wall - t_kill_wall
     # The applied effort after the last command: that command, held, then zero, nothing else.
     post = [m for _, m in states.msgs if secs(m.header.stamp) > t_last + 0.0025]
     applied = [list(m.effort) for m in post]
@@ -678,8 +684,8 @@ def test_sim_refuses_bad_effort_commands_holds_the_last_then_zero(spawn_rust, pe
 
     send(v, 0.3)
     t_last_v = time.monotonic()
+    t_last_v_wall = time.time()  # before: the simulator takes it after this
     pub.publish(Float64MultiArray(data=v))
-    t_last_v_wall = time.time()
     t_bad = time.monotonic()
     k = 0
     while time.monotonic() < t_bad + 0.4:
