@@ -12,6 +12,8 @@
 #   (left_joint_1..3, right_joint_1..3); rcl's YAML parser cannot read an empty list ([]), so
 #   write it only with names, e.g. joints: [right_joint_1, ..., left_joint_3].
 # - stats_file (simulator): empty by default (no statistics file).
+# - loop_period (simulator): 0 by default (the scenario runs once); launch_scripts/soak.sh sets
+#   it to run case IV again and again.
 
 # Shared by every node started with this file.
 /**:
