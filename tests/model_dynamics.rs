@@ -184,6 +184,37 @@ fn bias_matches_christoffel_symbols_of_closed_form() {
     }
 }
 
+/// The fused world-frame pass the controller runs gives the closed form's M and h and the
+/// Jacobian of the body-frame algorithm.
+#[test]
+fn fused_pass_matches_closed_form_and_jacobian() {
+    let m = dual_arm();
+    let mut rng = Lcg(19);
+    for chain in &m.chains {
+        let mut d = ChainData::new(chain);
+        for _ in 0..30 {
+            let q = rng.vec3(3.0);
+            let v = rng.vec3(4.0);
+            let jac = model::jacobian(chain, &mut d, &q).clone();
+            model::forward_kinematics(chain, &mut d, &q);
+            model::mass_bias_jacobian_after_fk(chain, &mut d, &v);
+            let mc = closed_form_mass(&q);
+            let hc = closed_form_coriolis(&q, &v) + closed_form_gravity(&q);
+            for r in 0..3 {
+                assert!(rel(d.tau[r], hc[r]) < 1e-6, "{} h[{r}]", chain.name);
+                for c in 0..3 {
+                    assert!(
+                        (d.mass[(r, c)] - mc[(r, c)]).abs() <= 1e-9 * mc[(0, 0)],
+                        "{} M[{r},{c}]",
+                        chain.name
+                    );
+                }
+            }
+            assert!((&d.jac - &jac).amax() < 1e-14, "{} J", chain.name);
+        }
+    }
+}
+
 #[test]
 fn crba_is_symmetric_positive_definite_and_matches_rnea() {
     let m = dual_arm();

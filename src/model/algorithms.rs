@@ -1,7 +1,7 @@
 //! Rigid-body algorithms over a serial chain (Featherstone 2008, ch. 5–7), in body-local
 //! frames as Pinocchio does them. Each writes into [`ChainData`] and allocates nothing.
 
-use super::spatial::{cross_force, cross_motion, mul6_vec, stack, Pose};
+use super::spatial::{cross_force, cross_motion, mul6_vec, stack, OriginInertia, Pose};
 use super::{Chain, ChainData};
 use nalgebra::{DMatrix, DVector, Vector3, Vector6};
 
@@ -205,6 +205,69 @@ pub fn crba_after_fk<'d>(chain: &Chain, data: &'d mut ChainData) -> &'d DMatrix<
     &data.mass
 }
 
+/// `M(q)`, `h(q, v) = C(q, v) v + g(q)` and the end-effector Jacobian together, from the
+/// kinematics already in `data` (after [`forward_kinematics`] at `q`), into `data.mass`,
+/// `data.tau` and `data.jac`: what a model-based controller needs every cycle.
+///
+/// One pass in the WORLD frame (Featherstone 2008 §5.3 and §6.2 with every quantity at the
+/// world origin, as Pinocchio's world-frame variants): with `Sᵢ` and `Iᵢ` moved to the world
+/// once per joint, no per-joint change of frame remains.
+/// - forwards, `a₀ = [0; −g]`: `vᵢ = vₚ + Sᵢ q̇ᵢ`, `aᵢ = aₚ + vᵢ × Sᵢ q̇ᵢ`,
+///   `fᵢ = Iᵢ aᵢ + vᵢ ×* Iᵢ vᵢ`, and column i of J from `Sᵢ` shifted to the tip;
+/// - backwards: `hᵢ = Sᵢᵀ Σ_{k≥i} f_k` (RNEA, eq 5.20 with q̈ = 0) and, with the composite
+///   inertia `Iᶜᵢ = Σ_{k≥i} I_k` (a plain sum at the origin), `M_ji = Sⱼᵀ Iᶜᵢ Sᵢ` for j ≤ i
+///   (CRBA, eq 6.17).
+///
+/// It matches [`crba`], [`bias`] and [`jacobian`] to rounding (tests/model_dynamics.rs) at
+/// about a third of their combined cost.
+pub fn mass_bias_jacobian_after_fk(chain: &Chain, data: &mut ChainData, v: &[f64]) {
+    let n = chain.nv();
+    assert!(v.len() == n, "{} velocities for {n} joints", v.len());
+    // Slices of exactly n elements, so that the loops below carry no bounds checks.
+    let bodies = &chain.bodies[..n];
+    let s_body = &data.s[..n];
+    let o_m_i = &data.o_m_i[..n];
+    let s_w = &mut data.s_world[..n];
+    let iw = &mut data.iw[..n];
+    let f = &mut data.f[..n];
+    let jac = &mut data.jac.as_mut_slice()[..6 * n];
+    let p_tip = data.o_m_tip.trans;
+    let mut vp = Vector6::zeros();
+    let mut ap = stack(&Vector3::zeros(), &(-chain.gravity));
+    for i in 0..n {
+        let s = o_m_i[i].act_motion(&s_body[i]);
+        let inertia = OriginInertia::from_body(&bodies[i], &o_m_i[i]);
+        let vj = s * v[i];
+        let vi = vp + vj;
+        let ai = ap + cross_motion(&vi, &vj);
+        f[i] = inertia.mul_motion(&ai) + cross_force(&vi, &inertia.mul_motion(&vi));
+        let w = Vector3::new(s[0], s[1], s[2]);
+        let lin = Vector3::new(s[3], s[4], s[5]) + w.cross(&p_tip);
+        let col = &mut jac[6 * i..6 * i + 6];
+        col[..3].copy_from_slice(lin.as_slice());
+        col[3..].copy_from_slice(w.as_slice());
+        s_w[i] = s;
+        iw[i] = inertia;
+        vp = vi;
+        ap = ai;
+    }
+    let tau = &mut data.tau.as_mut_slice()[..n];
+    let mass = &mut data.mass.as_mut_slice()[..n * n];
+    let mut composite = OriginInertia::ZERO;
+    let mut f_sum = Vector6::zeros();
+    for i in (0..n).rev() {
+        f_sum += f[i];
+        tau[i] = s_w[i].dot(&f_sum);
+        composite.add_assign(&iw[i]);
+        let fi = composite.mul_motion(&s_w[i]);
+        for (j, sj) in s_w[..=i].iter().enumerate() {
+            let m = sj.dot(&fi);
+            mass[j + n * i] = m;
+            mass[i + n * j] = m;
+        }
+    }
+}
+
 /// Articulated-body algorithm: forward dynamics `q̈ = M⁻¹ (τ − h + Jᵀ f_ext)` into `data.ddq`.
 pub fn aba<'d>(
     chain: &Chain,
@@ -390,6 +453,30 @@ mod tests {
                 let rhs = DVector::from_column_slice(&tau) - h + jt_w;
                 assert!((lhs - rhs).norm() < 1e-10);
             }
+        }
+    }
+
+    /// The fused world-frame pass against the body-frame CRBA, RNEA and Jacobian on a chain
+    /// with axes every way, rotated origins and a prismatic joint.
+    #[test]
+    fn fused_pass_matches_crba_bias_and_jacobian() {
+        let m = model();
+        let c = &m.chains[0];
+        let mut d = ChainData::new(c);
+        for k in 0..20 {
+            let x = k as f64;
+            let q: Vec<f64> = (0..4).map(|j| (0.9 * x + 0.7 * j as f64).sin()).collect();
+            let v: Vec<f64> = (0..4)
+                .map(|j| 3.0 * (0.4 * x - 1.1 * j as f64).cos())
+                .collect();
+            let mass = crba(c, &mut d, &q).clone();
+            let h = bias(c, &mut d, &q, &v).clone();
+            let jac = jacobian(c, &mut d, &q).clone();
+            forward_kinematics(c, &mut d, &q);
+            mass_bias_jacobian_after_fk(c, &mut d, &v);
+            assert!((&d.mass - &mass).amax() < 1e-12, "k {k}: M");
+            assert!((&d.tau - &h).amax() < 1e-12, "k {k}: h");
+            assert!((&d.jac - &jac).amax() < 1e-12, "k {k}: J");
         }
     }
 

@@ -14,7 +14,7 @@ pub use algorithms::*;
 pub use urdf::{build, load_file, ArmSpec};
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Unit, Vector3, Vector6};
-use spatial::{Inertia, Pose};
+use spatial::{Inertia, OriginInertia, Pose};
 
 /// Standard gravity, pointing along −z of the world frame (REP 103: z up).
 pub const GRAVITY: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
@@ -198,6 +198,8 @@ pub struct ChainData {
     pub(crate) d: Vec<f64>,
     pub(crate) u: Vec<f64>,
     pub(crate) yc: Vec<Inertia>,
+    /// Body inertias at the world origin ([`mass_bias_jacobian_after_fk`]).
+    pub(crate) iw: Vec<OriginInertia>,
     /// Joint torques from [`rnea`], [`bias`], [`gravity`].
     pub tau: DVector<f64>,
     /// Joint accelerations from [`aba`].
@@ -228,6 +230,7 @@ impl ChainData {
             d: vec![0.0; n],
             u: vec![0.0; n],
             yc: vec![Inertia::ZERO; n],
+            iw: vec![OriginInertia::ZERO; n],
             tau: DVector::zeros(n),
             ddq: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),

@@ -285,6 +285,70 @@ impl Inertia {
     }
 }
 
+/// Spatial inertia expressed at the WORLD origin in world axes: mass `m`, first moment
+/// `h = m c` and rotational inertia about the origin `I_O = I_c + m [c]×[c]×ᵀ`
+/// (Featherstone 2008, eq 2.63). In this form the inertias of bodies add without any change
+/// of frame, which is what world-frame recursions (CRBA's composite bodies) want.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    pub mass: f64,
+    pub h: Vector3<f64>,
+    pub i_o: Matrix3<f64>,
+}
+
+impl OriginInertia {
+    pub const ZERO: OriginInertia = OriginInertia {
+        mass: 0.0,
+        h: Vector3::new(0.0, 0.0, 0.0),
+        i_o: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// The body inertia `b` (body frame) of a body whose pose in the world is `o_m_b`.
+    #[inline]
+    pub fn from_body(b: &Inertia, o_m_b: &Pose) -> OriginInertia {
+        let c = o_m_b.act_point(&b.com);
+        // R Ic Rᵀ is symmetric: form T = R Ic, then the upper triangle of T Rᵀ only.
+        let t = mul3(&o_m_b.rot, &b.inertia_com);
+        let (t, r) = (t.as_slice(), o_m_b.rot.as_slice());
+        let m = b.mass;
+        let cc = c.dot(&c);
+        let mut i_o = Matrix3::zeros();
+        for col in 0..3 {
+            for row in 0..=col {
+                // (T Rᵀ)(row, col) = Σ_k T(row, k) R(col, k), column-major storage.
+                let x = t[row] * r[col] + t[3 + row] * r[3 + col] + t[6 + row] * r[6 + col];
+                let diag = if row == col { cc } else { 0.0 };
+                let v = x + m * (diag - c[row] * c[col]);
+                i_o[(row, col)] = v;
+                i_o[(col, row)] = v;
+            }
+        }
+        OriginInertia {
+            mass: m,
+            h: c * m,
+            i_o,
+        }
+    }
+
+    /// `I v` for a motion `v = [ω; v_O]` at the origin: `[I_O ω + h × v_O; m v_O + ω × h]`.
+    #[inline]
+    pub fn mul_motion(&self, v: &Vector6<f64>) -> Vector6<f64> {
+        let w = Vector3::new(v[0], v[1], v[2]);
+        let vo = Vector3::new(v[3], v[4], v[5]);
+        stack(
+            &(mul3_vec(&self.i_o, &w) + self.h.cross(&vo)),
+            &(vo * self.mass + w.cross(&self.h)),
+        )
+    }
+
+    #[inline]
+    pub fn add_assign(&mut self, o: &OriginInertia) {
+        self.mass += o.mass;
+        self.h += o.h;
+        self.i_o += o.i_o;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,5 +401,25 @@ mod tests {
         };
         let sum = half.add(&half);
         assert!((sum.matrix() - i.matrix()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn origin_inertia_is_the_transformed_inertia() {
+        let i = Inertia {
+            mass: 1.3,
+            com: Vector3::new(0.1, 0.02, -0.05),
+            inertia_com: Matrix3::new(0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.04),
+        };
+        let p = pose();
+        let v = Vector6::new(0.3, -0.2, 0.1, 0.5, 0.7, -0.9);
+        let world = i.transformed(&p);
+        let o = OriginInertia::from_body(&i, &p);
+        assert!((o.mul_motion(&v) - world.mul_motion(&v)).norm() < 1e-14);
+        assert!((o.mul_motion(&v) - world.matrix() * v).norm() < 1e-14);
+        let mut sum = OriginInertia::ZERO;
+        sum.add_assign(&o);
+        sum.add_assign(&OriginInertia::from_body(&i, &Pose::IDENTITY));
+        let expect = world.add(&i);
+        assert!((sum.mul_motion(&v) - expect.mul_motion(&v)).norm() < 1e-13);
     }
 }
