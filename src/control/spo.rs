@@ -10,6 +10,18 @@ pub fn sat(x: f64) -> f64 {
     x.clamp(-1.0, 1.0)
 }
 
+/// [`sat`] as two selects (the same value for every input, NaN included), which vectorise
+/// where `clamp`'s NaN handling does not.
+#[inline]
+fn sat_select(x: f64) -> f64 {
+    let y = if x < -1.0 { -1.0 } else { x };
+    if y > 1.0 {
+        1.0
+    } else {
+        y
+    }
+}
+
 /// Design inputs of one joint: the observer bandwidth `λd` and the two boundary layers.
 /// Any gain may be overridden; the rest follow the design rule.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -118,10 +130,11 @@ impl SpoState {
     /// `θ̂̇1 = θ̂2 − k1 sat(θ̃1/ε0) − α1 θ̃1`,
     /// `θ̂̇2 = α3 ū − k2 sat(θ̃1/ε0) − α2 θ̃1 + ψ̂`,
     /// `θ̂̇3 = α3² (ū − θ̂3 + α3 θ̂2)`.
+    /// `inv_eps0` is `1/ε0`, hoisted out of the integration loop.
     #[inline]
-    fn derivative(&self, theta: f64, u_bar: f64, g: &Gains) -> SpoState {
+    fn derivative(&self, theta: f64, u_bar: f64, g: &Gains, inv_eps0: f64) -> SpoState {
         let e = self.x1 - theta;
-        let s = sat(e / g.eps0);
+        let s = sat(e * inv_eps0);
         let a3 = g.alpha3;
         SpoState {
             x1: self.x2 - g.k1 * s - g.alpha1 * e,
@@ -155,18 +168,124 @@ impl SpoState {
         let n = (dt / max_substep).ceil().clamp(1.0, 1000.0);
         let h = dt / n;
         let slope = (theta - theta_prev) / n;
+        let inv = 1.0 / g.eps0;
         for i in 0..n as usize {
             let th0 = theta_prev + slope * i as f64;
             let (th_mid, th1) = (th0 + 0.5 * slope, th0 + slope);
-            let k1 = self.derivative(th0, u_bar, g);
-            let k2 = self.axpy(h / 2.0, &k1).derivative(th_mid, u_bar, g);
-            let k3 = self.axpy(h / 2.0, &k2).derivative(th_mid, u_bar, g);
-            let k4 = self.axpy(h, &k3).derivative(th1, u_bar, g);
+            let k1 = self.derivative(th0, u_bar, g, inv);
+            let k2 = self.axpy(h / 2.0, &k1).derivative(th_mid, u_bar, g, inv);
+            let k3 = self.axpy(h / 2.0, &k2).derivative(th_mid, u_bar, g, inv);
+            let k4 = self.axpy(h, &k3).derivative(th1, u_bar, g, inv);
             self.x1 += h / 6.0 * (k1.x1 + 2.0 * k2.x1 + 2.0 * k3.x1 + k4.x1);
             self.x2 += h / 6.0 * (k1.x2 + 2.0 * k2.x2 + 2.0 * k3.x2 + k4.x2);
             self.x3 += h / 6.0 * (k1.x3 + 2.0 * k2.x3 + 2.0 * k3.x3 + k4.x3);
         }
     }
+}
+
+/// Joints advanced together by [`advance_all`]: the lanes of one batch.
+const LANES: usize = 2;
+
+/// [`SpoState::advance`] for every joint at once (same `dt`, same sub-steps), bit for bit the
+/// same result: the joints go through the RK4 stages in batches of [`LANES`] laid out as
+/// arrays, which the compiler turns into SIMD, instead of one joint after another.
+pub fn advance_all(
+    states: &mut [SpoState],
+    theta_prev: &[f64],
+    theta: &[f64],
+    u_bar: &[f64],
+    gains: &[Gains],
+    dt: f64,
+    max_substep: f64,
+) {
+    let n_j = states.len();
+    assert!(
+        theta_prev.len() == n_j && theta.len() == n_j && u_bar.len() == n_j && gains.len() == n_j,
+        "advance_all: inputs of different lengths"
+    );
+    let n = (dt / max_substep).ceil().clamp(1.0, 1000.0);
+    let h = dt / n;
+    for start in (0..n_j).step_by(LANES) {
+        let len = (n_j - start).min(LANES);
+        // Unused lanes compute on zeros with the first joint's gains and are dropped.
+        let mut x = [[0.0; LANES]; 3];
+        let (mut th_prev, mut slope, mut u) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut g = [[0.0; LANES]; 7];
+        for l in 0..LANES {
+            let j = start + l.min(len - 1);
+            let gj = &gains[j];
+            g[0][l] = gj.k1;
+            g[1][l] = gj.k2;
+            g[2][l] = gj.alpha1;
+            g[3][l] = gj.alpha2;
+            g[4][l] = gj.alpha3;
+            g[5][l] = 1.0 / gj.eps0;
+            g[6][l] = gj.alpha3 * gj.alpha3;
+            if l < len {
+                let st = &states[j];
+                x = set_lane(x, l, [st.x1, st.x2, st.x3]);
+                th_prev[l] = theta_prev[j];
+                slope[l] = (theta[j] - theta_prev[j]) / n;
+                u[l] = u_bar[j];
+            }
+        }
+        let deriv = |x: &[[f64; LANES]; 3], th: &[f64; LANES]| {
+            let mut d = [[0.0; LANES]; 3];
+            for l in 0..LANES {
+                let (x1, x2, x3) = (x[0][l], x[1][l], x[2][l]);
+                let a3 = g[4][l];
+                let e = x1 - th[l];
+                let s = sat_select(e * g[5][l]);
+                let psi = a3 * (a3 * x2 - x3);
+                d[0][l] = x2 - g[0][l] * s - g[2][l] * e;
+                d[1][l] = a3 * u[l] - g[1][l] * s - g[3][l] * e + psi;
+                d[2][l] = g[6][l] * (u[l] - x3 + a3 * x2);
+            }
+            d
+        };
+        let axpy = |x: &[[f64; LANES]; 3], hh: f64, d: &[[f64; LANES]; 3]| {
+            let mut y = *x;
+            for r in 0..3 {
+                for l in 0..LANES {
+                    y[r][l] += hh * d[r][l];
+                }
+            }
+            y
+        };
+        for i in 0..n as usize {
+            let mut th0 = [0.0; LANES];
+            let (mut th_mid, mut th1) = ([0.0; LANES], [0.0; LANES]);
+            for l in 0..LANES {
+                th0[l] = th_prev[l] + slope[l] * i as f64;
+                th_mid[l] = th0[l] + 0.5 * slope[l];
+                th1[l] = th0[l] + slope[l];
+            }
+            let k1 = deriv(&x, &th0);
+            let k2 = deriv(&axpy(&x, h / 2.0, &k1), &th_mid);
+            let k3 = deriv(&axpy(&x, h / 2.0, &k2), &th_mid);
+            let k4 = deriv(&axpy(&x, h, &k3), &th1);
+            for r in 0..3 {
+                for l in 0..LANES {
+                    x[r][l] += h / 6.0 * (k1[r][l] + 2.0 * k2[r][l] + 2.0 * k3[r][l] + k4[r][l]);
+                }
+            }
+        }
+        for (l, st) in states[start..start + len].iter_mut().enumerate() {
+            *st = SpoState {
+                x1: x[0][l],
+                x2: x[1][l],
+                x3: x[2][l],
+            };
+        }
+    }
+}
+
+#[inline]
+fn set_lane(mut x: [[f64; LANES]; 3], l: usize, v: [f64; 3]) -> [[f64; LANES]; 3] {
+    x[0][l] = v[0];
+    x[1][l] = v[1];
+    x[2][l] = v[2];
+    x
 }
 
 /// Desired position, velocity and acceleration of a joint.
@@ -275,6 +394,42 @@ mod tests {
         assert!((x.x1 - th).abs() < 1e-6, "{} vs {th}", x.x1);
         assert!((x.x2 - om).abs() < 1e-3, "{} vs {om}", x.x2);
         assert!((x.psi(&g) - psi_true).abs() < 1e-2, "{}", x.psi(&g));
+    }
+
+    /// The batched advance is the per-joint one, bit for bit, for any number of joints and
+    /// sub-steps, inside and outside the boundary layer.
+    #[test]
+    fn advance_all_equals_advance() {
+        for n_j in 1..=9 {
+            let gains: Vec<Gains> = (0..n_j)
+                .map(|j| {
+                    let mut d = design(40.0 + 15.0 * j as f64);
+                    d.alpha1 = 0.5 * j as f64;
+                    d.alpha2 = 2.0 * j as f64;
+                    Gains::from_design(&d)
+                })
+                .collect();
+            let start: Vec<SpoState> = (0..n_j)
+                .map(|j| SpoState {
+                    x1: 0.1 * j as f64,
+                    x2: -0.3 + 0.2 * j as f64,
+                    x3: 0.05 * j as f64,
+                })
+                .collect();
+            // Joint j's measurement moves by 0.004 j: some inside ε0 = 0.01, some outside.
+            let prev: Vec<f64> = (0..n_j).map(|j| 0.1 * j as f64 + 0.001).collect();
+            let now: Vec<f64> = (0..n_j).map(|j| prev[j] + 0.004 * j as f64).collect();
+            let u: Vec<f64> = (0..n_j).map(|j| (j as f64).sin()).collect();
+            for (dt, sub) in [(1e-3, 1.4e-3), (5e-3, 1e-3), (0.0123, 2e-3)] {
+                let mut batch = start.clone();
+                advance_all(&mut batch, &prev, &now, &u, &gains, dt, sub);
+                for j in 0..n_j {
+                    let mut one = start[j];
+                    one.advance(prev[j], now[j], u[j], &gains[j], dt, sub);
+                    assert_eq!(batch[j], one, "{n_j} joints, joint {j}, dt {dt}");
+                }
+            }
+        }
     }
 
     /// The closed loop of SMC + SPO on the double integrator tracks a moving reference despite

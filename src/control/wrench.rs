@@ -4,8 +4,8 @@
 //! three non-zero rows (the in-plane force and the torque about the joint axes) and this is
 //! `J_p⁻ᵀ τ̂` away from singularities. The result is expressed in the end-effector frame.
 
-use super::linalg::cholesky_solve_in_place;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use super::linalg::spd_solve;
+use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 
 /// A wrench: force (N) and torque (N·m), both in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -45,9 +45,38 @@ impl WrenchSolver {
         let n = tau.len();
         // A tiny floor keeps the solve defined at an exact singularity with zero damping.
         let mu2 = (damping * damping).max(1e-12);
-        // J is 6×n column-major: column i is jac[6 i .. 6 i + 6].
-        let j = jac.as_slice();
+        let j = &jac.as_slice()[..6 * n];
+        let f = match n {
+            1 => solve_fixed::<1>(j, tau, mu2),
+            2 => solve_fixed::<2>(j, tau, mu2),
+            3 => solve_fixed::<3>(j, tau, mu2),
+            4 => solve_fixed::<4>(j, tau, mu2),
+            5 => solve_fixed::<5>(j, tau, mu2),
+            6 => solve_fixed::<6>(j, tau, mu2),
+            _ => self.solve_dyn(j, tau, mu2),
+        };
+        let Some(f) = f else {
+            return Wrench::default();
+        };
+        let rt = rot.transpose();
+        let force = rt * Vector3::new(f[0], f[1], f[2]);
+        let torque = rt * Vector3::new(f[3], f[4], f[5]);
+        let w = Wrench {
+            force: force.into(),
+            torque: torque.into(),
+        };
+        if w.is_finite() {
+            w
+        } else {
+            Wrench::default()
+        }
+    }
+
+    /// `J (JᵀJ + μ²)⁻¹ τ` for any n, in the preallocated workspace.
+    fn solve_dyn(&mut self, j: &[f64], tau: &[f64], mu2: f64) -> Option<[f64; 6]> {
+        let n = tau.len();
         {
+            // J is 6×n column-major: column i is j[6 i .. 6 i + 6].
             let m = self.jtj.as_mut_slice();
             for c in 0..n {
                 let jc = &j[6 * c..6 * c + 6];
@@ -62,8 +91,8 @@ impl WrenchSolver {
         }
         let mut y = [0.0; super::MAX_JOINTS_PER_ARM];
         y[..n].copy_from_slice(tau);
-        if !cholesky_solve_in_place(&mut self.jtj, &mut y[..n]) {
-            return Wrench::default();
+        if !spd_solve(&mut self.jtj, &mut y[..n]) {
+            return None;
         }
         let mut f = [0.0; 6];
         for (c, yc) in y[..n].iter().enumerate() {
@@ -71,17 +100,58 @@ impl WrenchSolver {
                 *fr += jr * yc;
             }
         }
-        let rt = rot.transpose();
-        let force = rt * Vector3::new(f[0], f[1], f[2]);
-        let torque = rt * Vector3::new(f[3], f[4], f[5]);
-        let w = Wrench {
-            force: force.into(),
-            torque: torque.into(),
-        };
-        if w.is_finite() {
-            w
-        } else {
-            Wrench::default()
+        Some(f)
+    }
+}
+
+/// [`WrenchSolver::solve_dyn`] for a chain of `N` joints on the stack (unrolled by the
+/// compiler; the arms of this field have 3 to 7 joints).
+fn solve_fixed<const N: usize>(j: &[f64], tau: &[f64], mu2: f64) -> Option<[f64; 6]> {
+    let jm = SMatrix::<f64, 6, N>::from_column_slice(j);
+    let mut a = jm.tr_mul(&jm);
+    for i in 0..N {
+        a[(i, i)] += mu2;
+    }
+    if !a.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let y = a
+        .cholesky()?
+        .solve(&SVector::<f64, N>::from_column_slice(tau));
+    Some((jm * y).into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    /// The unrolled and the general path against the formula written with nalgebra's dense
+    /// inverse, for every chain length either path serves.
+    #[test]
+    fn fixed_and_dynamic_paths_match_the_formula() {
+        for n in 1..=8 {
+            let jac = DMatrix::from_fn(6, n, |r, c| ((r * 5 + c * 3) % 7) as f64 * 0.1 - 0.3);
+            let tau: Vec<f64> = (0..n).map(|i| 0.4 - 0.15 * i as f64).collect();
+            let mu2 = 1e-3;
+            let a = jac.transpose() * &jac + DMatrix::identity(n, n) * mu2;
+            let expect = &jac * a.try_inverse().unwrap() * DVector::from_column_slice(&tau);
+            let mut solver = WrenchSolver::new(n);
+            let dynamic = solver.solve_dyn(jac.as_slice(), &tau, mu2).unwrap();
+            let w = solver.solve(&jac, &Matrix3::identity(), &tau, mu2.sqrt());
+            let got: Vec<f64> = w.force.iter().chain(&w.torque).copied().collect();
+            for r in 0..6 {
+                assert!((dynamic[r] - expect[r]).abs() < 1e-10, "n {n} dyn row {r}");
+                assert!((got[r] - expect[r]).abs() < 1e-10, "n {n} row {r}");
+            }
         }
+    }
+
+    #[test]
+    fn non_finite_jacobian_gives_zero_wrench() {
+        let mut jac = DMatrix::from_element(6, 3, 0.1);
+        jac[(2, 1)] = f64::NAN;
+        let w = WrenchSolver::new(3).solve(&jac, &Matrix3::identity(), &[1.0, 2.0, 3.0], 0.0);
+        assert_eq!(w, Wrench::default());
     }
 }
