@@ -162,23 +162,23 @@ impl TorqueEstimator for MomentumObserver {
         }
         if !self.started || input.dt <= 0.0 {
             // Start so that r keeps its value: p(0) − ∫ = p − r/K.
-            for i in 0..n {
-                self.p0[i] = p[i];
-                self.integral[i] = -self.r[i] / self.gain;
+            self.p0.as_mut_slice()[..n].copy_from_slice(&p[..n]);
+            for (int, r) in self.integral.iter_mut().zip(self.r.iter()) {
+                *int = -r / self.gain;
             }
             self.started = true;
         } else {
-            for i in 0..n {
+            for (i, &pi) in p.iter().enumerate().take(n) {
                 self.integral[i] += self.rate[i] * input.dt;
-                self.r[i] = self.gain * (p[i] - self.p0[i] - self.integral[i]);
+                self.r[i] = self.gain * (pi - self.p0[i] - self.integral[i]);
             }
         }
         // The rate for the coming interval, with this cycle's model terms.
         model::bias(input.chain, &mut self.data, input.q, input.qd);
         let h = self.data.tau.clone_owned_into_stack();
         self.m_dot_times_v(input.chain, input.q, input.qd);
-        for i in 0..n {
-            self.rate[i] = input.tau_command[i] - h[i] + self.m_dot_v[i] + self.r[i];
+        for (i, hi) in h.iter().enumerate().take(n) {
+            self.rate[i] = input.tau_command[i] - hi + self.m_dot_v[i] + self.r[i];
         }
         out.copy_from_slice(&self.r.as_slice()[..n]);
     }

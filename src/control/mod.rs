@@ -155,7 +155,7 @@ impl ControlParams {
     pub fn validate(&self, model: &Model) -> Result<(), ParamError> {
         self.validate_at("control")?;
         let names = model.joint_names();
-        for (name, _) in &self.joint_design {
+        for name in self.joint_design.keys() {
             if !names.contains(name) {
                 return Err(ParamError::new(
                     format!("control.joint_design.{name}"),
@@ -163,7 +163,7 @@ impl ControlParams {
                 ));
             }
         }
-        for (name, _) in &self.reference {
+        for name in self.reference.keys() {
             if !names.contains(name) {
                 return Err(ParamError::new(
                     format!("control.reference.{name}"),
@@ -490,28 +490,27 @@ impl Controller {
             if self.t_prev.is_none() {
                 self.t_origin = t;
             }
-            for j in 0..n {
-                let psi0 = self.obs[j].psi(&self.gains[j]);
+            for ((o, g), &qj) in self.obs.iter_mut().zip(&self.gains).zip(q) {
+                let psi0 = o.psi(g);
                 let psi0 = if psi0.is_finite() { psi0 } else { 0.0 };
-                self.obs[j] = SpoState::at(q[j], psi0, &self.gains[j]);
+                *o = SpoState::at(qj, psi0, g);
             }
             self.t_valid_from = t + self.params.warmup_s;
         } else {
-            for j in 0..n {
-                self.obs[j].advance(
-                    self.q_prev[j],
-                    q[j],
-                    self.u_bar[j],
-                    &self.gains[j],
-                    dt,
-                    self.max_substep,
-                );
-            }
+            spo::advance_all(
+                &mut self.obs,
+                &self.q_prev,
+                q,
+                &self.u_bar,
+                &self.gains,
+                dt,
+                self.max_substep,
+            );
             // A diverged observer (gains far from the design rule, a wild input) starts over
             // from the measurement rather than ever putting a NaN on the output.
             if self.obs.iter().any(|o| !o.is_sane()) {
-                for j in 0..n {
-                    self.obs[j] = SpoState::at(q[j], 0.0, &self.gains[j]);
+                for ((o, g), &qj) in self.obs.iter_mut().zip(&self.gains).zip(q) {
+                    *o = SpoState::at(qj, 0.0, g);
                 }
                 self.t_valid_from = t + self.params.warmup_s;
                 self.faults += 1;
@@ -529,13 +528,13 @@ impl Controller {
             let k = chain.nv();
             let o = arm.offset;
             let mut alpha_u = [0.0; MAX_JOINTS_PER_ARM];
-            for i in 0..k {
+            for (i, au) in alpha_u.iter_mut().enumerate().take(k) {
                 let j = o + i;
                 let g = &self.gains[j];
                 let x = &self.obs[j];
                 let d = self.refs[j].eval(tr);
                 self.u_bar[j] = spo::control_law(x, q[j], &d, g);
-                alpha_u[i] = g.alpha3 * self.u_bar[j];
+                *au = g.alpha3 * self.u_bar[j];
                 out.q_des[j] = d.q;
                 out.qd_des[j] = d.qd;
                 out.q_hat[j] = x.x1;
@@ -544,14 +543,13 @@ impl Controller {
             }
             let qh = &out.q_hat[o..o + k];
             let vh = &out.qd_hat[o..o + k];
-            // One pass of kinematics serves M, h and J.
+            // One world-frame pass over one kinematics serves M, h and J.
             model::forward_kinematics(chain, &mut arm.data, qh);
+            model::mass_bias_jacobian_after_fk(chain, &mut arm.data, vh);
             match self.params.decoupling {
                 Decoupling::Model => {
-                    arm.inertia
-                        .copy_from(model::crba_after_fk(chain, &mut arm.data));
-                    arm.bias
-                        .copy_from(model::bias_after_fk(chain, &mut arm.data, vh));
+                    arm.inertia.copy_from(&arm.data.mass);
+                    arm.bias.copy_from(&arm.data.tau);
                 }
                 Decoupling::Paper => {
                     arm.inertia.copy_from(&arm.a_nominal);
@@ -562,8 +560,8 @@ impl Controller {
             let mut clamped = false;
             for i in 0..k {
                 let mut tau = arm.bias[i];
-                for c in 0..k {
-                    tau += arm.inertia[(i, c)] * alpha_u[c];
+                for (c, au) in alpha_u.iter().enumerate().take(k) {
+                    tau += arm.inertia[(i, c)] * au;
                 }
                 let lim = self.limits[o + i];
                 let tau_c = if tau.is_finite() {
@@ -577,13 +575,13 @@ impl Controller {
             if clamped {
                 // The observer must see the torque actually applied: α3 ū = B⁻¹ (τ − h).
                 let mut rhs = [0.0; MAX_JOINTS_PER_ARM];
-                for i in 0..k {
-                    rhs[i] = out.effort[o + i] - arm.bias[i];
+                for (i, r) in rhs.iter_mut().enumerate().take(k) {
+                    *r = out.effort[o + i] - arm.bias[i];
                 }
                 arm.scratch.copy_from(&arm.inertia);
-                if linalg::cholesky_solve_in_place(&mut arm.scratch, &mut rhs[..k]) {
-                    for i in 0..k {
-                        self.u_bar[o + i] = rhs[i] / self.gains[o + i].alpha3;
+                if linalg::spd_solve(&mut arm.scratch, &mut rhs[..k]) {
+                    for (i, r) in rhs.iter().enumerate().take(k) {
+                        self.u_bar[o + i] = r / self.gains[o + i].alpha3;
                     }
                 }
             }
@@ -603,7 +601,6 @@ impl Controller {
                 arm.estimator.reset(None);
                 self.t_valid_from = t + self.params.warmup_s;
             }
-            model::jacobian_after_fk(chain, &mut arm.data);
             let rot = arm.data.o_m_tip.rot;
             out.wrench[a] = arm.wrench.solve(
                 &arm.data.jac,
