@@ -8,13 +8,14 @@ use smcspo::control::{nominal_inertia, ControlError, Controller};
 use smcspo::model::{self, ChainData};
 use smcspo::params::Case;
 use smcspo::scenario;
+use std::f64::consts::FRAC_PI_2;
 
 fn controller() -> Controller {
     let s = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
     Controller::new(s.model, s.control).unwrap()
 }
 
-const HOME: [f64; 6] = [-1.5707963, 1.5707963, 0.0, -1.5707963, 1.5707963, 0.0];
+const HOME: [f64; 6] = [-FRAC_PI_2, FRAC_PI_2, 0.0, -FRAC_PI_2, FRAC_PI_2, 0.0];
 
 fn all_finite(c: &Controller) -> bool {
     let o = c.output();

@@ -21,6 +21,7 @@
 use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config as ProptestConfig, RngAlgorithm, RngSeed};
+use std::f64::consts::FRAC_PI_2;
 use std::sync::OnceLock;
 
 use smcspo::control::estimator::EstimatorKind;
@@ -1179,7 +1180,7 @@ fn setup() -> &'static scenario::Setup {
     })
 }
 
-const HOME: [f64; 6] = [-1.5707963, 1.5707963, 0.0, -1.5707963, 1.5707963, 0.0];
+const HOME: [f64; 6] = [-FRAC_PI_2, FRAC_PI_2, 0.0, -FRAC_PI_2, FRAC_PI_2, 0.0];
 const EFFORT_LIMIT: f64 = 10.0;
 
 #[derive(Clone, Debug)]

@@ -96,9 +96,13 @@ pub fn build(
         }
         path.reverse();
         let root = link.to_string();
-        chains.push(build_chain(
-            file, arm, tip, &root, &path, &links, &children, gravity,
-        )?);
+        let tree = Tree {
+            file,
+            links: &links,
+            children: &children,
+            gravity,
+        };
+        chains.push(build_chain(&tree, arm, tip, &root, &path)?);
     }
     // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
     for (i, a) in chains.iter().enumerate() {
@@ -123,16 +127,27 @@ pub fn build(
     })
 }
 
+/// What every arm of one URDF is built from.
+struct Tree<'a> {
+    file: &'a str,
+    links: &'a HashMap<&'a str, &'a urdf_rs::Link>,
+    children: &'a HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    gravity: Vector3<f64>,
+}
+
 fn build_chain(
-    file: &str,
+    tree: &Tree,
     arm: &str,
     tip: &str,
     root: &str,
     path: &[&urdf_rs::Joint],
-    links: &HashMap<&str, &urdf_rs::Link>,
-    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
-    gravity: Vector3<f64>,
 ) -> Result<Chain, ModelError> {
+    let Tree {
+        file,
+        links,
+        children,
+        gravity,
+    } = *tree;
     let err = |element: String, reason: String| ModelError::Invalid {
         file: file.to_string(),
         element,

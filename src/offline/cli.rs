@@ -29,6 +29,8 @@ enum OnOff {
     Off,
 }
 
+/// The paper's case names, Roman numerals as written there.
+#[allow(clippy::upper_case_acronyms)]
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum CaseArg {
     #[value(name = "I")]

@@ -148,7 +148,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     drop(desc_sub);
     let model_joints = model.joint_names();
     let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
-        j if j.is_empty() => model_joints.clone(),
+        [] => model_joints.clone(),
         j => j.to_vec(),
     };
     let order =

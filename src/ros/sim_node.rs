@@ -212,7 +212,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     drop(desc_sub);
     let names = model.joint_names();
     let joints = match p.string_array("joints").map_err(|e| e.to_string())? {
-        j if j.is_empty() => names.clone(),
+        [] => names.clone(),
         j => j.to_vec(),
     };
     let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
