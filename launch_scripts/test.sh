@@ -7,6 +7,10 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 export CARGO_TERM_COLOR=never
 
+echo "== format and lints"
+cargo fmt --check
+cargo clippy --all-targets --locked -- -D warnings
+
 echo "== build (release)"
 cargo build --release --all-targets --locked
 
