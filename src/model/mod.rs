@@ -46,8 +46,9 @@ pub struct Joint {
     pub placement: Pose,
     pub limits: Limits,
     /// Rodrigues terms of a revolute joint folded into its placement `P` (axis `a`):
-    /// `P R(q) = cos q · P + sin q · P[a]× + (1 − cos q) · P a aᵀ`, so that forward kinematics
-    /// costs one combination instead of building R and multiplying (see [`Joint::body_pose`]).
+    /// `P R(q) = P a aᵀ + cos q · (P − P a aᵀ) + sin q · P[a]×`, stored as
+    /// `[P − P a aᵀ, P[a]×, P a aᵀ]`, so that forward kinematics costs one combination instead
+    /// of building R and multiplying (see [`Joint::body_pose`]).
     rodrigues: [Matrix3<f64>; 3],
 }
 
@@ -67,7 +68,10 @@ impl Joint {
             axis,
             placement,
             limits,
-            rodrigues: [p, p * spatial::skew(&a), p * a * a.transpose()],
+            rodrigues: {
+                let paa = p * a * a.transpose();
+                [p - paa, p * spatial::skew(&a), paa]
+            },
         }
     }
 
@@ -87,9 +91,14 @@ impl Joint {
         match self.kind {
             JointKind::Revolute => {
                 let (s, c) = q.sin_cos();
-                let [p, pk, paa] = &self.rodrigues;
+                let [p_perp, pk, paa] = &self.rodrigues;
+                let (p_perp, pk, paa) = (p_perp.as_slice(), pk.as_slice(), paa.as_slice());
+                let mut rot = [0.0; 9];
+                for (k, r) in rot.iter_mut().enumerate() {
+                    *r = paa[k] + c * p_perp[k] + s * pk[k];
+                }
                 Pose {
-                    rot: p * c + pk * s + paa * (1.0 - c),
+                    rot: Matrix3::from_column_slice(&rot),
                     trans: self.placement.trans,
                 }
             }
