@@ -19,6 +19,7 @@ pub mod qos;
 pub mod robot_description;
 pub mod shutdown;
 pub mod sim_node;
+pub mod ticker;
 
 /// The body of a node binary: parse `--ros-args`, run `node` on a single-threaded tokio
 /// runtime, and turn any error into one line on stderr and exit code 2 (never a panic trace).

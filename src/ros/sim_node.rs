@@ -13,6 +13,7 @@ use super::node::RosNode;
 use super::params::ParamDecls;
 use super::qos;
 use super::shutdown::shutdown_signal;
+use super::ticker::Ticker;
 use crate::params::Case;
 use crate::scenario;
 use crate::sim::World;
@@ -142,10 +143,14 @@ struct Publishers {
 impl Publishers {
     /// Publish the world's state and truth; false if a publish failed.
     fn publish(&self, w: &World, names: &[String], tips: &[String]) -> bool {
+        self.publish_state(w, names) & self.publish_truth(w, names, tips)
+    }
+
+    /// What the loop waits for: `joint_states` (first, it is on the critical path), `/clock`.
+    fn publish_state(&self, w: &World, names: &[String]) -> bool {
         let st = stamp(w.time());
         let truth = w.truth();
-        let mut ok = self.clock.publish(Clock { clock: st }).is_ok();
-        ok &= self
+        let ok = self
             .js
             .publish(joint_state(
                 st,
@@ -155,7 +160,16 @@ impl Publishers {
                 &truth.applied_effort,
             ))
             .is_ok();
-        ok &= self
+        ok & self.clock.publish(Clock { clock: st }).is_ok()
+    }
+
+    /// The ground truth of the current state. Published off the loop's critical path (once the
+    /// command for this state is in), so that its four messages do not delay the controller;
+    /// subscribers join by stamp.
+    fn publish_truth(&self, w: &World, names: &[String], tips: &[String]) -> bool {
+        let st = stamp(w.time());
+        let truth = w.truth();
+        let mut ok = self
             .truth_js
             .publish(joint_state(
                 st,
@@ -276,13 +290,15 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut last_pub = Instant::now();
     let mut answered = true;
     let mut frozen = false;
+    // The ground truth of the last published state is still to be sent.
+    let mut truth_pending = false;
     let period = Duration::from_secs_f64(1.0 / rate_hz);
-    let mut ticker = tokio::time::interval(if lockstep {
+    let mut ticker = Ticker::start(if lockstep {
         Duration::from_millis(100)
     } else {
         period
-    });
-    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    })
+    .map_err(|e| format!("cannot start the real-time ticker thread: {e}"))?;
     if lockstep {
         // One command per published state: start only once the loop's peers are matched, so
         // that no state goes unanswered and no command is answered twice.
@@ -341,6 +357,11 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         warn_rate_limited!(limiter, "cmd", "joint_effort refused, holding the last valid command: {e}");
                         continue;
                     }
+                    if truth_pending {
+                        // The state's ground truth, now that the loop's critical path is done.
+                        pubs.publish_truth(&world, &names, &tips);
+                        truth_pending = false;
+                    }
                     if let Err(e) = world.set_command(&cmd) {
                         warn_rate_limited!(limiter, "cmd", "joint_effort refused: {e}");
                         continue;
@@ -361,9 +382,10 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                             stats.cycles += 1;
                             last_pub = Instant::now();
                             answered = false;
-                            if !pubs.publish(&world, &names, &tips) {
+                            if !pubs.publish_state(&world, &names) {
                                 warn_rate_limited!(limiter, "publish", "a publish failed");
                             }
+                            truth_pending = true;
                         }
                     }
                 }
@@ -373,7 +395,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                         // (re)joins late starts. Long against a round trip, so no command is
                         // ever answered twice in a running loop.
                         if last_pub.elapsed() >= Duration::from_secs(1) && !frozen {
-                            pubs.publish(&world, &names, &tips);
+                            pubs.publish_state(&world, &names);
                             last_pub = Instant::now();
                             answered = false;
                         }
@@ -401,6 +423,10 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                     if stats.commands > 0 && !answered && !holding_zero {
                         stats.missed_cycles += 1;
                     }
+                    if truth_pending {
+                        pubs.publish_truth(&world, &names, &tips);
+                        truth_pending = false;
+                    }
                     frozen = !step(&mut world, steps_per_publish);
                     if frozen {
                         continue;
@@ -408,14 +434,16 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                     stats.cycles += 1;
                     last_pub = Instant::now();
                     answered = false;
-                    if !pubs.publish(&world, &names, &tips) {
+                    if !pubs.publish_state(&world, &names) {
                         warn_rate_limited!(limiter, "publish", "a publish failed");
                     }
+                    truth_pending = true;
                 }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {
                         world.reset();
                         frozen = false;
+                        truth_pending = false;
                         log::info!("reset: the world is back at its initial state, t = 0");
                         pubs.publish(&world, &names, &tips);
                         last_pub = Instant::now();
@@ -428,6 +456,9 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                 }
             }
         }
+    }
+    if truth_pending {
+        pubs.publish_truth(&world, &names, &tips);
     }
     stats.wall_s = started.elapsed().as_secs_f64();
     stats.sim_time_s = world.time();
