@@ -14,6 +14,7 @@ pub mod joint_input;
 pub mod logging;
 pub mod msgs;
 pub mod node;
+pub mod offload;
 pub mod params;
 pub mod qos;
 pub mod robot_description;
