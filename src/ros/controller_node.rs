@@ -11,7 +11,6 @@ use super::msgs::{
     Trigger, TriggerResponse, Vector3, Wrench, WrenchStamped,
 };
 use super::node::RosNode;
-use super::offload::Offload;
 use super::params::{ParamDecls, ParamValues};
 use super::qos;
 use super::shutdown::shutdown_signal;
@@ -189,45 +188,6 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let js_sub = node
         .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
-    // Everything but the effort command is published by a worker thread, off the loop's
-    // critical path (measured: 30 µs of round trip and most missed cycles at 1 kHz).
-    let mut estimates = {
-        let names = model_joints.clone();
-        let tips = tips.clone();
-        let mut limiter = RateLimited::new(Duration::from_secs(2));
-        let blank = Estimates::new(names.len(), tips.len());
-        Offload::start(
-            "estimates-pub",
-            vec![blank.clone(), blank],
-            move |e: &Estimates| {
-                let mut ok = des_pub
-                    .publish(joint_state(e.stamp, &names, &e.q_des, &e.qd_des, &[]))
-                    .is_ok();
-                ok &= est_pub
-                    .publish(joint_state(e.stamp, &names, &e.q_hat, &e.qd_hat, &[]))
-                    .is_ok();
-                if e.valid {
-                    ok &= ext_pub
-                        .publish(joint_state(e.stamp, &names, &[], &[], &e.tau_ext))
-                        .is_ok();
-                    for ((p, w), tip) in wrench_pubs.iter().zip(&e.wrench).zip(&tips) {
-                        ok &= p
-                            .publish(wrench_stamped(e.stamp, tip, w.force, w.torque))
-                            .is_ok();
-                    }
-                }
-                if !ok {
-                    warn_rate_limited!(
-                        limiter,
-                        "publish",
-                        "a publish failed (a subscriber too slow?)"
-                    );
-                }
-            },
-        )
-        .map_err(|e| format!("cannot start the publishing thread: {e}"))?
-    };
     let reset_srv = node
         .create_service::<Trigger>("~/reset")
         .map_err(|e| e.to_string())?;
@@ -252,6 +212,7 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
     let mut last_stamp: Option<f64> = None; // of the last message taken
     let mut ticker = tokio::time::interval(Duration::from_millis(10));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
 
     {
         let js = js_sub.async_stream();
@@ -322,12 +283,18 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
                     for (m, &k) in effort_msg.iter_mut().zip(&order) {
                         *m = out.effort[k];
                     }
-                    if effort_pub.publish(Float64MultiArray::from_vec(effort_msg.clone())).is_err() {
-                        warn_rate_limited!(limiter, "publish", "joint_effort: a publish failed (a subscriber too slow?)");
-                    }
                     let stamp = msg.header.stamp;
-                    if !estimates.offer(|e| e.fill(stamp, out)) {
-                        warn_rate_limited!(limiter, "offload", "estimates of a cycle dropped: the publishing thread is behind");
+                    let mut ok = effort_pub.publish(Float64MultiArray::from_vec(effort_msg.clone())).is_ok();
+                    ok &= des_pub.publish(joint_state(stamp, &model_joints, &out.q_des, &out.qd_des, &[])).is_ok();
+                    ok &= est_pub.publish(joint_state(stamp, &model_joints, &out.q_hat, &out.qd_hat, &[])).is_ok();
+                    if out.estimate_valid {
+                        ok &= ext_pub.publish(joint_state(stamp, &model_joints, &[], &[], &out.tau_ext)).is_ok();
+                        for ((p, w), tip) in wrench_pubs.iter().zip(&out.wrench).zip(&tips) {
+                            ok &= p.publish(wrench_stamped(stamp, tip, w.force, w.torque)).is_ok();
+                        }
+                    }
+                    if !ok {
+                        warn_rate_limited!(limiter, "publish", "a publish failed (a subscriber too slow?)");
                     }
                 }
                 _ = ticker.tick() => {
@@ -362,57 +329,17 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
             }
         }
     }
-    if estimates.dropped() > 0 {
-        log::info!(
-            "{} cycles' estimates were dropped (publishing thread behind)",
-            estimates.dropped()
-        );
-    }
-    // Flushes and joins the publishing thread (it owns the estimate publishers).
-    drop(estimates);
-    drop((effort_pub, js_sub, reset_srv));
+    drop((
+        effort_pub,
+        wrench_pubs,
+        ext_pub,
+        des_pub,
+        est_pub,
+        js_sub,
+        reset_srv,
+    ));
     node.shutdown();
     Ok(())
-}
-
-/// One cycle's outputs besides the effort command, for the publishing thread (preallocated,
-/// refilled in place: no allocation on the loop's thread).
-#[derive(Clone)]
-struct Estimates {
-    stamp: Time,
-    q_des: Vec<f64>,
-    qd_des: Vec<f64>,
-    q_hat: Vec<f64>,
-    qd_hat: Vec<f64>,
-    tau_ext: Vec<f64>,
-    wrench: Vec<crate::control::Wrench>,
-    valid: bool,
-}
-
-impl Estimates {
-    fn new(joints: usize, arms: usize) -> Self {
-        Estimates {
-            stamp: Time::ZERO,
-            q_des: vec![0.0; joints],
-            qd_des: vec![0.0; joints],
-            q_hat: vec![0.0; joints],
-            qd_hat: vec![0.0; joints],
-            tau_ext: vec![0.0; joints],
-            wrench: vec![Default::default(); arms],
-            valid: false,
-        }
-    }
-
-    fn fill(&mut self, stamp: Time, out: &crate::control::ControlOutput) {
-        self.stamp = stamp;
-        self.q_des.copy_from_slice(&out.q_des);
-        self.qd_des.copy_from_slice(&out.qd_des);
-        self.q_hat.copy_from_slice(&out.q_hat);
-        self.qd_hat.copy_from_slice(&out.qd_hat);
-        self.tau_ext.copy_from_slice(&out.tau_ext);
-        self.wrench.copy_from_slice(&out.wrench);
-        self.valid = out.estimate_valid;
-    }
 }
 
 /// Apply live parameter changes: the design rule is re-run, the estimator swapped.

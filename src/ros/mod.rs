@@ -14,7 +14,6 @@ pub mod joint_input;
 pub mod logging;
 pub mod msgs;
 pub mod node;
-pub mod offload;
 pub mod params;
 pub mod qos;
 pub mod robot_description;
