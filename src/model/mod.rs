@@ -14,7 +14,7 @@ pub use algorithms::*;
 pub use urdf::{build, load_file, ArmSpec};
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Unit, Vector3, Vector6};
-use spatial::{Inertia, Pose};
+use spatial::{Inertia, OriginInertia, Pose};
 
 /// Standard gravity, pointing along −z of the world frame (REP 103: z up).
 pub const GRAVITY: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
@@ -46,8 +46,9 @@ pub struct Joint {
     pub placement: Pose,
     pub limits: Limits,
     /// Rodrigues terms of a revolute joint folded into its placement `P` (axis `a`):
-    /// `P R(q) = cos q · P + sin q · P[a]× + (1 − cos q) · P a aᵀ`, so that forward kinematics
-    /// costs one combination instead of building R and multiplying (see [`Joint::body_pose`]).
+    /// `P R(q) = P a aᵀ + cos q · (P − P a aᵀ) + sin q · P[a]×`, stored as
+    /// `[P − P a aᵀ, P[a]×, P a aᵀ]`, so that forward kinematics costs one combination instead
+    /// of building R and multiplying (see [`Joint::body_pose`]).
     rodrigues: [Matrix3<f64>; 3],
 }
 
@@ -67,7 +68,10 @@ impl Joint {
             axis,
             placement,
             limits,
-            rodrigues: [p, p * spatial::skew(&a), p * a * a.transpose()],
+            rodrigues: {
+                let paa = p * a * a.transpose();
+                [p - paa, p * spatial::skew(&a), paa]
+            },
         }
     }
 
@@ -87,9 +91,14 @@ impl Joint {
         match self.kind {
             JointKind::Revolute => {
                 let (s, c) = q.sin_cos();
-                let [p, pk, paa] = &self.rodrigues;
+                let [p_perp, pk, paa] = &self.rodrigues;
+                let (p_perp, pk, paa) = (p_perp.as_slice(), pk.as_slice(), paa.as_slice());
+                let mut rot = [0.0; 9];
+                for (k, r) in rot.iter_mut().enumerate() {
+                    *r = paa[k] + c * p_perp[k] + s * pk[k];
+                }
                 Pose {
-                    rot: p * c + pk * s + paa * (1.0 - c),
+                    rot: Matrix3::from_column_slice(&rot),
                     trans: self.placement.trans,
                 }
             }
@@ -198,6 +207,8 @@ pub struct ChainData {
     pub(crate) d: Vec<f64>,
     pub(crate) u: Vec<f64>,
     pub(crate) yc: Vec<Inertia>,
+    /// Body inertias at the world origin ([`mass_bias_jacobian_after_fk`]).
+    pub(crate) iw: Vec<OriginInertia>,
     /// Joint torques from [`rnea`], [`bias`], [`gravity`].
     pub tau: DVector<f64>,
     /// Joint accelerations from [`aba`].
@@ -228,6 +239,7 @@ impl ChainData {
             d: vec![0.0; n],
             u: vec![0.0; n],
             yc: vec![Inertia::ZERO; n],
+            iw: vec![OriginInertia::ZERO; n],
             tau: DVector::zeros(n),
             ddq: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),

@@ -29,7 +29,7 @@ enum OnOff {
     Off,
 }
 
-// The paper's case names, roman numerals.
+/// The paper's case names, Roman numerals as written there.
 #[allow(clippy::upper_case_acronyms)]
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum CaseArg {
