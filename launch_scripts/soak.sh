@@ -25,9 +25,9 @@ fi
 SAMPLE_S=5
 WARMUP_S=60              # memory is measured from here on (discovery, first runs, allocator)
 RSS_GROWTH_MAX_KIB=2048  # per node: largest VmRSS after WARMUP_S minus VmRSS at WARMUP_S
-MISSED_MAX=0.30          # missed cycles / cycles over the whole run (the target, none, is not
-                         # met: README, Benchmarks)
-MISSED_DRIFT_MAX=0.05    # missed fraction of the last minute minus that of the first minute
+MISSED_MAX=0.05          # missed cycles / cycles over the whole run, on an otherwise idle
+                         # machine (the target, none, is not met: README, Benchmarks)
+MISSED_DRIFT_MAX=0.03    # missed fraction of the last minute minus that of the first minute
 TORQUE_NRMSE_MAX=0.05    # every run, the issue-3 targets with the noise off
 WRENCH_NRMSE_MAX=0.05
 LAG_MAX_S=0.03
