@@ -14,15 +14,8 @@ BIN="$ROOT/target/release"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 101 ))}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 LOGDIR="$(mktemp -d)"
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill -INT "$p" 2>/dev/null || true; done
-  for p in "${PIDS[@]}"; do
-    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$p" 2>/dev/null || true
-  done
-}
-trap cleanup EXIT
+source "$ROOT/launch_scripts/lib.sh"
+trap stop_pids EXIT
 # Case II runs 12 s of reference and then holds; the loop keeps running for DUR seconds.
 "$BIN/smcspo_node" --ros-args -p scenario:=II 2> "$LOGDIR/controller.log" &
 PIDS+=("$!")

@@ -21,15 +21,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 LOGDIR="$(mktemp -d)"
 echo "== case $CASE on ROS_DOMAIN_ID=$ROS_DOMAIN_ID (logs in $LOGDIR)"
 
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill -INT "$p" 2>/dev/null || true; done
-  for p in "${PIDS[@]}"; do
-    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$p" 2>/dev/null || true
-  done
-}
-trap cleanup EXIT
+source "$ROOT/launch_scripts/lib.sh"
+trap stop_pids EXIT
 
 "$BIN/smcspo_monitor" --duration "$DUR" --out "$LOGDIR/run" > "$LOGDIR/monitor.out" 2> "$LOGDIR/monitor.log" &
 MON=$!

@@ -49,15 +49,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 LOGDIR="$(mktemp -d)"
 echo "== soak: ${DURATION} s of case IV (noise off) on ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOGDIR" >&2
 
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill -INT "$p" 2>/dev/null || true; done
-  for p in "${PIDS[@]}"; do
-    for _ in $(seq 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$p" 2>/dev/null || true
-  done
-}
-trap cleanup EXIT
+source "$ROOT/launch_scripts/lib.sh"
+trap "stop_pids 10" EXIT
 
 "$BIN/smcspo_monitor" --duration "$RUN_S" --runs 0 --noise off --quiet \
   > "$LOGDIR/runs.jsonl" 2> "$LOGDIR/monitor.log" &
