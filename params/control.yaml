@@ -26,3 +26,6 @@ control:
   max_dt_s: 0.05
   # The estimate is marked invalid for this long (s) after a (re)start.
   warmup_s: 0.1
+  # After a silence the plant ran through on the safe command, the command ramps from that held
+  # command to the control law's over this long (s); 0 switches at once.
+  resume_ramp_s: 0.05

@@ -76,6 +76,9 @@ pub struct ControlParams {
     pub max_dt_s: f64,
     /// After a (re)start the estimate is marked invalid for this long (s).
     pub warmup_s: f64,
+    /// After a silence in which the plant ran on the safe command, the command ramps from
+    /// that held command to the control law's over this long (s): no torque jump on resume.
+    pub resume_ramp_s: f64,
     /// Reference of every joint, by joint name.
     pub reference: BTreeMap<String, JointReference>,
 }
@@ -103,6 +106,7 @@ impl Default for ControlParams {
             momentum_gain: 40.0,
             max_dt_s: 0.05,
             warmup_s: 0.1,
+            resume_ramp_s: 0.05,
             reference: BTreeMap::new(),
         }
     }
@@ -143,6 +147,12 @@ impl Validate for ControlParams {
         check_positive(&format!("{prefix}.momentum_gain"), self.momentum_gain)?;
         check_range(&format!("{prefix}.max_dt_s"), self.max_dt_s, 1e-6, 10.0)?;
         check_range(&format!("{prefix}.warmup_s"), self.warmup_s, 0.0, 100.0)?;
+        check_range(
+            &format!("{prefix}.resume_ramp_s"),
+            self.resume_ramp_s,
+            0.0,
+            10.0,
+        )?;
         for (name, r) in &self.reference {
             r.validate(&format!("{prefix}.reference.{name}"))?;
         }
@@ -195,6 +205,10 @@ pub enum ControlError {
     NonFinite { joint: String, value: f64 },
     #[error("time stamp {0} is not finite")]
     Time(f64),
+    #[error("expected {expected} joint velocities, got {got}")]
+    VelocityLength { expected: usize, got: usize },
+    #[error("velocity of joint '{joint}' is not finite ({value})")]
+    VelocityNonFinite { joint: String, value: f64 },
 }
 
 /// Everything one cycle produces, all joints in model order, per arm for wrenches.
@@ -245,6 +259,16 @@ pub struct Controller {
     limits: Vec<f64>,
     arms: Vec<ArmState>,
     t_prev: Option<f64>,
+    /// The input went stale ([`Controller::restart_observers`]): decide at the next
+    /// measurement whether the plant ran on in the meantime.
+    resume_pending: bool,
+    /// The command held while the input was stale ([`Controller::safe_effort`]), and whether
+    /// it was held since the last control cycle.
+    held: Vec<f64>,
+    holding: bool,
+    /// Stamp of the first cycle after a silence the plant ran through, while the ramp from
+    /// `held` lasts.
+    ramp_from_t: Option<f64>,
     t_origin: f64,
     t_valid_from: f64,
     max_substep: f64,
@@ -303,6 +327,10 @@ impl Controller {
             limits,
             arms,
             t_prev: None,
+            resume_pending: false,
+            held: vec![0.0; n],
+            holding: false,
+            ramp_from_t: None,
             t_origin: 0.0,
             t_valid_from: 0.0,
             max_substep: 1.0,
@@ -406,6 +434,9 @@ impl Controller {
     /// Forget the past: the next measurement re-initialises everything, the reference restarts.
     pub fn reset(&mut self) {
         self.t_prev = None;
+        self.resume_pending = false;
+        self.holding = false;
+        self.ramp_from_t = None;
         self.u_bar.fill(0.0);
         for o in &mut self.obs {
             *o = SpoState::default();
@@ -417,19 +448,28 @@ impl Controller {
         self.out.psi_hat.fill(0.0);
     }
 
-    /// Re-initialise the observers at the next measurement, keeping ψ̂ and the reference clock
-    /// (for stale data or a gap): no torque jump on resume.
+    /// The input went stale; what happens at the next measurement depends on its stamp:
+    ///
+    /// - within `max_dt_s` of the last one, the source paused (a paused simulator, a blocked
+    ///   driver): the plant did not move on and never applied the safe command, so the
+    ///   observers go on as if there had been no silence, the same commands as without it;
+    /// - later, the plant ran on the safe command: the observers restart from the measurement
+    ///   (position, and the measured velocity when given) with ψ̂ kept, and the command ramps
+    ///   from the held one over `resume_ramp_s`, the observer fed the torque actually applied.
+    ///
+    /// Either way the estimate is marked invalid for `warmup_s`. The reference clock is kept.
     pub fn restart_observers(&mut self) {
         if self.t_prev.is_some() {
-            self.t_prev = Some(f64::NEG_INFINITY);
+            self.resume_pending = true;
         }
     }
 
     /// The command to hold while no valid measurement arrives: zero, or the model's gravity
-    /// torque at the last measured position (clamped at the limits), in model order.
+    /// torque at the last measured position (clamped at the limits), in model order. The last
+    /// control command stays in [`Controller::output`].
     pub fn safe_effort(&mut self, gravity: bool) -> &[f64] {
-        let out = &mut self.out;
-        out.effort.fill(0.0);
+        let held = &mut self.held;
+        held.fill(0.0);
         if gravity && self.t_prev.is_some() {
             for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
                 let o = arm.offset;
@@ -437,7 +477,7 @@ impl Controller {
                 let g = model::gravity(chain, &mut arm.data, &self.q_prev[o..o + k]);
                 for i in 0..k {
                     let lim = self.limits[o + i];
-                    out.effort[o + i] = if g[i].is_finite() {
+                    held[o + i] = if g[i].is_finite() {
                         g[i].clamp(-lim, lim)
                     } else {
                         0.0
@@ -445,13 +485,14 @@ impl Controller {
                 }
             }
         }
-        out.estimate_valid = false;
-        &self.out.effort
+        self.holding = true;
+        self.out.estimate_valid = false;
+        &self.held
     }
 
     /// Time of the last accepted measurement.
     pub fn last_time(&self) -> Option<f64> {
-        self.t_prev.filter(|t| t.is_finite())
+        self.t_prev
     }
 
     /// Time on the reference clock for a measurement at `t`.
@@ -468,6 +509,18 @@ impl Controller {
 
     /// One control cycle for the measured positions `q` (model joint order) at time `t`.
     pub fn update(&mut self, t: f64, q: &[f64]) -> Result<&ControlOutput, ControlError> {
+        self.update_measured(t, q, None)
+    }
+
+    /// [`Controller::update`] with the measured joint velocities, when the source gives them:
+    /// they only seed θ̂2 when the observers (re)start (the observer's own θ̂2 is better
+    /// filtered), so that an arm already moving is not lost while θ̂2 converges.
+    pub fn update_measured(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: Option<&[f64]>,
+    ) -> Result<&ControlOutput, ControlError> {
         let n = self.obs.len();
         if q.len() != n {
             return Err(ControlError::Length {
@@ -484,18 +537,39 @@ impl Controller {
                 value: q[i],
             });
         }
+        if let Some(v) = qd {
+            if v.len() != n {
+                return Err(ControlError::VelocityLength {
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(ControlError::VelocityNonFinite {
+                    joint: self.joint_name(i),
+                    value: v[i],
+                });
+            }
+        }
         let dt = self.t_prev.map_or(f64::NAN, |tp| t - tp);
         let reinit = !(dt > 0.0 && dt <= self.params.max_dt_s);
+        let resumed = std::mem::take(&mut self.resume_pending);
+        if resumed {
+            self.t_valid_from = t + self.params.warmup_s;
+        }
         if reinit {
             if self.t_prev.is_none() {
                 self.t_origin = t;
             }
-            for ((o, g), &qj) in self.obs.iter_mut().zip(&self.gains).zip(q) {
+            for (j, ((o, g), &qj)) in self.obs.iter_mut().zip(&self.gains).zip(q).enumerate() {
                 let psi0 = o.psi(g);
                 let psi0 = if psi0.is_finite() { psi0 } else { 0.0 };
-                *o = SpoState::at(qj, psi0, g);
+                *o = SpoState::moving(qj, qd.map_or(0.0, |v| v[j]), psi0, g);
             }
             self.t_valid_from = t + self.params.warmup_s;
+            // The plant ran on the held command through the silence: start from it.
+            self.ramp_from_t =
+                (resumed && self.holding && self.params.resume_ramp_s > 0.0).then_some(t);
         } else {
             spo::advance_all(
                 &mut self.obs,
@@ -518,8 +592,17 @@ impl Controller {
         }
         self.t_prev = Some(t);
         self.q_prev.copy_from_slice(q);
+        self.holding = false;
         let tr = t - self.t_origin;
         let est_dt = if reinit { 0.0 } else { dt };
+        // Weight of the control law against the held command, 1 outside a resume ramp.
+        let ramp = match self.ramp_from_t {
+            Some(t0) if t - t0 < self.params.resume_ramp_s => (t - t0) / self.params.resume_ramp_s,
+            _ => {
+                self.ramp_from_t = None;
+                1.0
+            }
+        };
 
         let out = &mut self.out;
         out.t = t;
@@ -556,7 +639,8 @@ impl Controller {
                     arm.bias.fill(0.0);
                 }
             }
-            // τ = B α3 ū + h, clamped at the effort limits.
+            // τ = B α3 ū + h, clamped at the effort limits (and, on a resume ramp, blended
+            // with the held command, both within the limits).
             let mut clamped = false;
             for i in 0..k {
                 let mut tau = arm.bias[i];
@@ -564,11 +648,15 @@ impl Controller {
                     tau += arm.inertia[(i, c)] * au;
                 }
                 let lim = self.limits[o + i];
-                let tau_c = if tau.is_finite() {
+                let mut tau_c = if tau.is_finite() {
                     tau.clamp(-lim, lim)
                 } else {
                     0.0
                 };
+                if ramp < 1.0 {
+                    let h = self.held[o + i];
+                    tau_c = h + ramp * (tau_c - h);
+                }
                 clamped |= tau_c != tau;
                 out.effort[o + i] = tau_c;
             }

@@ -114,6 +114,17 @@ impl SpoState {
         }
     }
 
+    /// Start at the measured position and velocity `omega` with the perturbation estimate
+    /// `psi0` (`θ̂3 = α3 θ̂2 − ψ̂/α3`): the restart of an arm already moving, whose velocity the
+    /// observer would otherwise have to find from a saturated position error.
+    pub fn moving(theta: f64, omega: f64, psi0: f64, g: &Gains) -> SpoState {
+        SpoState {
+            x1: theta,
+            x2: omega,
+            x3: g.alpha3 * omega - psi0 / g.alpha3,
+        }
+    }
+
     /// Finite and within physical bounds (|θ̂| < 1e6 rad, |θ̂̇| < 1e6 rad/s, |ψ̂| < 1e9 rad/s²).
     pub fn is_sane(&self) -> bool {
         self.x1.abs() < 1e6 && self.x2.abs() < 1e6 && self.x3.abs() < 1e9

@@ -94,7 +94,7 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     for _ in 0..=cycles {
         q_meas.copy_from_slice(world.measured_positions());
         let out = ctl
-            .update(world.time(), &q_meas)
+            .update_measured(world.time(), &q_meas, Some(world.velocities()))
             .map_err(|e| e.to_string())?;
         world.set_command(&out.effort).map_err(|e| e.to_string())?;
         samples.push(sample(&world, out, &q_meas));

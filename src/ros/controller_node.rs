@@ -214,6 +214,7 @@ async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), Stri
     let mut seen_gen = live.generation();
     let mut input = JointInput::new(model_joints.clone());
     let mut q = vec![0.0; model_joints.len()];
+    let mut qd = vec![0.0; model_joints.len()];
     let mut effort_msg = vec![0.0; order.len()];
     let mut limiter = RateLimited::new(Duration::from_secs(2));
     let mut last_valid = Instant::now();
@@ -277,9 +278,10 @@ async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), Stri
                         ctl.reset();
                     }
                     if stale && received_any {
-                        log::info!("joint_states are back: control resumes (observers restart from the measurement)");
+                        log::info!("joint_states are back: control resumes");
                     }
-                    let out = match ctl.update(t, &q) {
+                    let has_v = input.velocities(&msg, &mut qd);
+                    let out = match ctl.update_measured(t, &q, has_v.then_some(&qd[..])) {
                         Ok(o) => o,
                         Err(e) => {
                             warn_rate_limited!(limiter, "update", "joint_states refused: {e}");

@@ -128,6 +128,18 @@ impl JointInput {
         Ok(())
     }
 
+    /// Velocities of the model's joints (model order) into `out`, for a message that
+    /// [`JointInput::positions`] just accepted; false (and `out` untouched) when it has none.
+    pub fn velocities(&self, msg: &JointState, out: &mut [f64]) -> bool {
+        if msg.velocity.len() != msg.name.len() || self.layout != msg.name {
+            return false;
+        }
+        for (o, &i) in out.iter_mut().zip(&self.index) {
+            *o = msg.velocity[i];
+        }
+        true
+    }
+
     fn relayout(&mut self, names: &[String]) -> Result<(), JointStateError> {
         for (i, a) in names.iter().enumerate() {
             if names[..i].contains(a) {

@@ -154,12 +154,14 @@ def send_and_wait_answer(peer, pub, msg, efforts, what: str, ignore=lambda e: Fa
     pytest.fail(f"no joint_effort in answer to {what} (sent twice, 5 s each)")
 
 
-def lockstep(peer, pub, names, pos, n: int, efforts, hook=None, ignore=lambda k, e: False):
-    """n valid joint_states (the pose, stamps T0 + k STEP) in lockstep; hook(k, ns, answers)
-    after each; efforts with ignore(k, e) are not answers to message k. Returns the answers."""
+def lockstep(peer, pub, names, pos, n: int, efforts, hook=None, ignore=lambda k, e: False,
+             stamp=lambda k: T0_NS + k * STEP_NS):
+    """n valid joint_states (the pose, stamps stamp(k), by default T0 + k STEP) in lockstep;
+    hook(k, ns, answers) after each; efforts with ignore(k, e) are not answers to message k.
+    Returns the answers."""
     answers: list[list[float]] = []
     for k in range(n):
-        ns = T0_NS + k * STEP_NS
+        ns = stamp(k)
         answers.append(send_and_wait_answer(peer, pub, joint_state(names, pos, ns=ns), efforts,
                                             f"valid joint_states #{k}",
                                             lambda e, k=k: ignore(k, e)))
@@ -338,10 +340,19 @@ K_STOP = 60  # the silence comes after this one (0.24 s of stamps)
 SILENCE_S = 0.4
 
 
-def stale_run(peer, pub, names, pos, rec, silence: bool, ignore):
-    """The lockstep stream; with `silence`, nothing for SILENCE_S after message K_STOP (the
-    source pauses and goes on where it stopped: the stamps continue). Returns (answers,
-    wall time of the last message before the silence, wall time of the first after it)."""
+SILENCE_NS = int(SILENCE_S * NS)
+
+
+def stale_stamp(live: bool):
+    """Stamps of the stale runs: T0 + k STEP; a live source's clock runs on through the
+    silence (SILENCE_S more after message K_STOP), a paused source's does not."""
+    return lambda k: T0_NS + k * STEP_NS + (SILENCE_NS if live and k > K_STOP else 0)
+
+
+def stale_run(peer, pub, names, pos, rec, silence: bool, ignore, live: bool = False):
+    """The lockstep stream; with `silence`, nothing for SILENCE_S after message K_STOP, then
+    the stream goes on (stamps: stale_stamp(live)). Returns (answers, wall time of the last
+    message before the silence, wall time of the first after it)."""
     times = {}
 
     def hook(k, ns, answers):
@@ -350,16 +361,22 @@ def stale_run(peer, pub, names, pos, rec, silence: bool, ignore):
             times["stop"] = time.monotonic()
             peer.spin_for(SILENCE_S)
             times["resume"] = time.monotonic()
+        if silence and k == K_STOP + 1:
+            # The last tick's safe command may have come after this message went out, and been
+            # taken for its answer: the answer is the last effort after the send (the
+            # controller ticks no more once it has the message, and one writer keeps order).
+            peer.spin_for(0.05)
+            answers[-1] = [e for t, e in rec.efforts if t >= LAST_SENT[0]][-1]
 
     answers = lockstep(peer, pub, names, pos, N_STALE, rec.efforts, hook,
-                       lambda k, e: silence and k > K_STOP and ignore(e))
+                       lambda k, e: silence and k > K_STOP + 1 and ignore(e), stale_stamp(live))
     peer.spin_for(0.2)
     return answers, times.get("sent"), times.get("stop"), times.get("resume")
 
 
-def stale_setup(spawn_rust, peer, safe: str):
-    args = () if safe == "gravity" else ("--ros-args", "-p", "safe_command:=zero")
-    ctl = start_node(spawn_rust, peer, CTL_EXE, CTL, *args)
+def stale_setup(spawn_rust, peer, safe: str, *args: str):
+    args = args + (() if safe == "gravity" else ("-p", "safe_command:=zero"))
+    ctl = start_node(spawn_rust, peer, CTL_EXE, CTL, *(("--ros-args",) + args if args else ()))
     rec = Recorder(peer)
     pub = controller_peer(peer, rec)
     safe_value = model_gravity(HOME) if safe == "gravity" else [0.0] * 6
@@ -380,19 +397,17 @@ def reset_controller(peer, ctl):
 def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe):
     """joint_states stop for 0.4 s: after state_timeout (50 ms) the controller holds the safe
     command (`safe_command`: gravity compensation at the last position, or zero effort) every
-    10 ms, publishes no wrench or external torque, and says so; when they come back the
-    observers restart from the measurement with ψ̂ kept, and the estimate is withheld for
-    warmup_s (0.1 s of stamp time).
+    10 ms, publishes no wrench or external torque, and says so; when they come back control
+    resumes and the estimate is withheld for warmup_s (0.1 s of stamp time).
 
     The same lockstep stream is sent without and (after ~/reset) with the silence. rclpy holds
     the arm still at the home pose while the reference rises: the arm is blocked, ψ̂ grows
-    (0.5 N m of τ̂_ext at the stop), and this loop keeps any offset of ψ̂ for good. The stamps
-    go on where they stopped (a paused source), so the reference did not move in the silence
-    and the run with it must follow the run without it: the same commands to the bit before
-    the silence, within 0.1 N m after the restart's transient (4 messages; the offset it
-    leaves is 0.054 N m, a tenth of what losing ψ̂ would leave). The transient itself is
-    test_stale_input_resumes_without_a_spike. All of it is deterministic (fixed stamps, the
-    same inputs), whatever the load.
+    (0.5 N m of τ̂_ext at the stop). The stamps go on where they stopped (a paused source: the
+    plant did not move and never applied the safe command), so the observers go on as if
+    there had been no silence: the commands and the estimate after it are those of the run
+    without it, to the bit. The live source, whose clock ran on, is
+    test_stale_input_from_a_live_source_ramps_from_the_safe_command. All of it is
+    deterministic (fixed stamps, the same inputs), whatever the load.
     """
     ctl, rec, pub, is_safe = stale_setup(spawn_rust, peer, safe)
     names, pos = JOINTS, HOME
@@ -419,7 +434,7 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
     assert len(held) >= 8 and all(is_safe(e) for e in held), (len(held), held[:3])
 
     # The estimate: withheld from the silence until warmup_s after the first message after it,
-    # then published again, following the clean run's.
+    # then published again, the clean run's to the bit.
     est = [(stamp_ns(m.header.stamp), list(m.effort)) for _, m in rec.ext[n_ext:]]
     est_stamps = [s for s, _ in est] + [stamp_ns(w.header.stamp) for _, w in rec.wrenches[n_w:]]
     resume_ns = stamps[K_STOP + 1]
@@ -428,13 +443,14 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
     after = [(s, e) for s, e in est if s >= resume_ns + 100_000_000]
     assert len(after) >= 5, "no estimate after the resume"
     for s, e in after:
-        assert e == pytest.approx(ext_clean[s], abs=0.1), (s, e, ext_clean[s])
+        assert e == ext_clean[s], (s, e, ext_clean[s])
     assert not [t for t, _ in rec.wrenches[n_w:] if t_stop + 0.1 < t < t_resume]
 
-    # Control resumed: every message after the silence answered, following the clean run.
+    # Control resumed where it stopped: every message after the silence answered with the
+    # clean run's command, to the bit, from the first on (no jump, no transient).
     assert max(abs(x) for x in ext_clean[stamps[K_STOP]]) > 0.4, ext_clean[stamps[K_STOP]]
-    for k in range(K_STOP + 5, N_STALE):
-        assert answers[k] == pytest.approx(clean[k], abs=0.1), (k, answers[k], clean[k])
+    assert answers[K_STOP + 1:] == clean[K_STOP + 1:], next(
+        (k, a, b) for k, (a, b) in enumerate(zip(answers, clean)) if a != b)
 
     what = "gravity compensation" if safe == "gravity" else "zero effort"
     err = wait_for_log(ctl, f"no valid joint_states for 50 ms: holding the safe command ({what})")
@@ -446,25 +462,55 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
     assert err.count("joint_states are back: control resumes") == 2, err[-3000:]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "control layer (src/control, Controller::restart_observers + SpoState::at): the observers "
-    "restart at θ̂1 = θ, θ̂2 = 0, so the observer-error term (k2 + c k1 − k1²/ε0) sat(θ̃1/ε0) "
-    "and c θ̂2 jump on the first command after the silence: +0.45 N m here (22 %), then "
-    "−0.24, −0.09, settling at a 0.054 N m offset; the spike grows with the observer's error "
-    "at the stop (0.08 N m after 0.12 s, 0.86 N m after 0.3 s of this blocked arm)"))
-def test_stale_input_resumes_without_a_spike(spawn_rust, peer):
-    """The first commands after the silence of test_stale_input_gives_the_safe_command_then_resumes
-    differ from the run without it by no more than the run's own change per message."""
-    ctl, rec, pub, is_safe = stale_setup(spawn_rust, peer, "gravity")
-    clean, _, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, False, is_safe)
-    reset_controller(peer, ctl)
-    answers, _, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, True, is_safe)
-    assert answers[:K_STOP + 1] == clean[:K_STOP + 1]
-    per_step = max(abs(a - b) for k in range(K_STOP - 5, K_STOP + 5)
-                   for a, b in zip(clean[k + 1], clean[k]))
-    for k in range(K_STOP + 1, K_STOP + 5):
-        jump = max(abs(a - b) for a, b in zip(answers[k], clean[k]))
-        assert jump <= per_step, (k - K_STOP, jump, per_step)
+def control_params_with(tmp_path, **values) -> Path:
+    doc = yaml.safe_load((ROOT / "params" / "control.yaml").read_text())
+    doc["control"].update(values)
+    f = tmp_path / "control_changed.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    return f
+
+
+def max_step(cmds) -> float:
+    return max(abs(a - b) for c0, c1 in zip(cmds, cmds[1:]) for a, b in zip(c0, c1))
+
+
+def test_stale_input_from_a_live_source_ramps_from_the_safe_command(spawn_rust, peer, tmp_path):
+    """The silence of test_stale_input_gives_the_safe_command_then_resumes, from a source whose
+    clock ran on (the stamps jump by the 0.4 s of the silence): the plant ran on the held
+    gravity command, so the observers restart from the measurement (ψ̂ kept) and the command
+    ramps from the held one to the control law's over resume_ramp_s (0.05 s, 12 messages).
+    The first answer after the silence is the held command to the bit; from there no step is
+    larger than an eighth of the jump the same restart makes without the ramp
+    (resume_ramp_s: 0), and after the ramp the control law's command is what comes."""
+    no_ramp = control_params_with(tmp_path, resume_ramp_s=0.0)
+    runs = {}
+    for name, args in (("ramp", ()), ("no ramp", ("-p", f"control_params_file:={no_ramp}"))):
+        ctl, rec, pub, is_safe = stale_setup(spawn_rust, peer, "gravity", *args)
+        answers, _, _, _ = stale_run(peer, pub, JOINTS, HOME, rec, True, is_safe, live=True)
+        rec.check_all_finite()
+        assert ctl.stderr().count("joint_states are back: control resumes") == 1
+        runs[name] = answers
+        ctl.stop()
+    held = model_gravity(HOME)
+    ramp, jump = runs["ramp"][K_STOP + 1:], runs["no ramp"][K_STOP + 1:]
+    # Both the same before the silence.
+    assert runs["ramp"][:K_STOP + 1] == runs["no ramp"][:K_STOP + 1]
+    jump0 = max(abs(a - b) for a, b in zip(jump[0], held))
+    assert jump0 > 1.0, (jump[0], held)
+    assert ramp[0] == pytest.approx(held, abs=1e-9), (ramp[0], held)
+    step = max_step(ramp)
+    assert step <= jump0 / 8, (step, jump0)
+    # After the ramp the law alone: both runs saturate against the blocked arm the same way.
+    n_ramp = int(0.05 / (STEP_NS / NS))
+    # After the ramp the control law is in command again, pushing on the blocked arm: as far
+    # from the held command as half the jump the restart without the ramp made. (The two runs do
+    # not converge to each other: the blocked arm does not answer, so ψ̂ keeps the difference
+    # of the commands it saw; the closed loop on a real plant is tests/control_resume.rs.)
+    after = max(abs(a - b) for a, b in zip(ramp[n_ramp], held))
+    print(f"held -> first {max(abs(a - b) for a, b in zip(ramp[0], held)):.2e}, max step "
+          f"{step:.3f} N m; without the ramp a jump of {jump0:.3f} N m; {after:.3f} N m "
+          f"from the held command at the end of the ramp")
+    assert after >= jump0 / 2, (after, jump0)
 
 
 # --------------------------------------------------------------------------
@@ -568,22 +614,23 @@ def sim_params_with_friction(tmp_path, viscous: float) -> Path:
     return f
 
 
+@pytest.mark.parametrize("viscous", [0.1, 0.0])
 def test_controller_killed_the_sim_falls_to_zero_effort_then_resumes(start_nodes, spawn_rust,
-                                                                      peer, tmp_path):
+                                                                      peer, tmp_path, viscous):
     """SIGKILL the controller 0.6 s into the closed loop: the simulator holds its last command
     for command_timeout (0.1 s), then applies exactly zero (the arms fall, the state stays
     finite), and says so; a new controller closes the loop again: its commands are applied and
     it brings the fallen arms back onto its reference.
 
-    The joints have viscous friction here (0.1 N m s/rad), so that the fallen arms swing out
-    before the new controller takes them: started on frictionless arms still swinging at
-    tens of rad/s it loses them about every other time (docs/faults.md, "Known gaps").
-    At 1 kHz rclpy's executor falls behind the topics it records, so what happened when is
+    With viscous joint friction (0.1 N m s/rad) the fallen arms have swung out when the new
+    controller takes them; without (0.0), they are still swinging at tens of rad/s, and the
+    new controller catches them because its observers start at the measured velocity (the
+    joint_states velocity field), not at rest (tests/control_resume.rs). At 1 kHz rclpy's executor falls behind the topics it records, so what happened when is
     read from the stamps (sim time), not from arrival times."""
     states = Arrivals(peer, JointState, "/joint_states")
     truth = Arrivals(peer, JointState, "/sim/true_joint_states")
     desired = Arrivals(peer, JointState, "/desired_joint_states")
-    friction = sim_params_with_friction(tmp_path, 0.1)
+    friction = sim_params_with_friction(tmp_path, viscous)
     ctl, sim = start_nodes(sim_args=("--ros-args", "-p", "noise:=false",
                                      "-p", f"sim_params_file:={friction}"))
     wait_sim_time(peer, desired, 0.0, 0.6, "0.6 s of the closed loop")

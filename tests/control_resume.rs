@@ -1,0 +1,189 @@
+//! The controller after stale input and at a start on a moving arm, in closed loop with the
+//! simulator (offline, noise off, 1 kHz): a paused source resumes with the uninterrupted
+//! commands, a plant that ran on the safe command gets no torque jump, and an arm still
+//! swinging is caught.
+
+use smcspo::control::Controller;
+use smcspo::offline::closed_loop::{self, LoopOptions};
+use smcspo::params::Case;
+use smcspo::scenario;
+use smcspo::sim::World;
+
+const PERIOD: f64 = 1e-3;
+
+fn setup(case: Case, ramp_s: f64, friction: f64) -> (World, Controller) {
+    let mut s = scenario::setup(case, &scenario::default_urdf(), None).unwrap();
+    s.control.resume_ramp_s = ramp_s;
+    s.sim.friction.viscous = smcspo::sim::PerJoint::Scalar(friction);
+    s.sim.friction.coulomb = smcspo::sim::PerJoint::Scalar(0.0);
+    closed_loop::build(
+        &s,
+        &LoopOptions {
+            noise: Some(false),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Steps of the world per control period.
+fn steps(w: &World) -> usize {
+    (PERIOD / w.dt()).round() as usize
+}
+
+/// One control cycle: measure, command, advance the world one period. Returns the command.
+fn cycle(w: &mut World, c: &mut Controller) -> Vec<f64> {
+    let q = w.measured_positions().to_vec();
+    let out = c
+        .update_measured(w.time(), &q, Some(w.velocities()))
+        .unwrap();
+    let e = out.effort.clone();
+    w.set_command(&e).unwrap();
+    for _ in 0..steps(w) {
+        w.step().unwrap();
+    }
+    e
+}
+
+/// The node's stale path: the observers told, the safe command held while the world runs on.
+fn hold(w: &mut World, c: &mut Controller, cycles: usize) -> Vec<f64> {
+    c.restart_observers();
+    let mut held = Vec::new();
+    for _ in 0..cycles {
+        held = c.safe_effort(true).to_vec();
+        w.set_command(&held).unwrap();
+        for _ in 0..steps(w) {
+            w.step().unwrap();
+        }
+    }
+    held
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn tracking_error(w: &World, c: &Controller) -> f64 {
+    max_abs_diff(w.positions(), &c.output().q_des)
+}
+
+#[test]
+fn a_paused_source_resumes_with_the_uninterrupted_commands() {
+    let (mut wa, mut a) = setup(Case::IV, 0.05, 0.0);
+    let (mut wb, mut b) = setup(Case::IV, 0.05, 0.0);
+    for k in 0..1500 {
+        let ea = cycle(&mut wa, &mut a);
+        if k == 800 {
+            // The source stops (its clock with it): the node holds the safe command, which
+            // this plant never applies, then the next stamp follows the last one.
+            b.restart_observers();
+            for _ in 0..40 {
+                b.safe_effort(true);
+            }
+            assert!(!b.output().estimate_valid);
+        }
+        let eb = cycle(&mut wb, &mut b);
+        assert_eq!(ea, eb, "cycle {k}");
+        if k > 800 && k != 900 {
+            // withheld for warmup_s = 0.1 s after the silence, as after a restart
+            assert_eq!(b.output().estimate_valid, k > 900, "cycle {k}");
+        }
+    }
+}
+
+/// Largest change of the command from one cycle to the next over `cmds`.
+fn max_step(cmds: &[Vec<f64>]) -> f64 {
+    cmds.windows(2)
+        .map(|p| max_abs_diff(&p[0], &p[1]))
+        .fold(0.0, f64::max)
+}
+
+/// (commands before, held command, commands after, final tracking error)
+type Resume = (Vec<Vec<f64>>, Vec<f64>, Vec<Vec<f64>>, f64);
+
+/// Case IV run to 1.2 s, 0.2 s on the safe command, then 0.8 s of control again: the commands
+/// of the 100 cycles before the silence and after it, the held command, the tracking error
+/// at the end.
+fn resume_run(ramp_s: f64) -> Resume {
+    let (mut w, mut c) = setup(Case::IV, ramp_s, 0.0);
+    let mut before = Vec::new();
+    for _ in 0..1200 {
+        before.push(cycle(&mut w, &mut c));
+    }
+    let held = hold(&mut w, &mut c, 200);
+    let mut after = Vec::new();
+    for _ in 0..800 {
+        after.push(cycle(&mut w, &mut c));
+        assert!(c.output().effort.iter().all(|x| x.is_finite()));
+    }
+    let err = tracking_error(&w, &c);
+    before.drain(..1100);
+    (before, held, after, err)
+}
+
+#[test]
+fn a_plant_that_ran_on_resumes_from_the_held_command_without_a_jump() {
+    let (before, held, after, err) = resume_run(0.05);
+    let (_, _, after0, err0) = resume_run(0.0);
+    let normal = max_step(&before);
+    let jump0 = max_abs_diff(&after0[0], &held);
+    let step = max_step(&after[..100]);
+    eprintln!("per-cycle change before the silence {normal:.2e} N m; first command after it, without the ramp: {jump0:.3} N m off the held one; with the ramp: the held one, then at most {step:.3} N m per cycle; tracking at the end {err:.2e} / {err0:.2e} rad");
+    // Without the ramp the restart puts a jump of a third of the effort limit on the arm.
+    assert!(jump0 > 2.0, "{jump0}");
+    // With it: the held command first, then no step larger than an eighth of that jump.
+    assert_eq!(after[0], held);
+    assert!(step <= 0.12 * jump0, "{step} vs {jump0}");
+    // Control resumed: tracking as before the silence.
+    assert!(err < 1e-3 && err0 < 1e-3, "{err} {err0}");
+}
+
+/// Case I's arms thrown at `v0` rad/s on every joint, 0.3 s without torque (frictionless),
+/// then a new controller, with or without the measured velocity: the worst tracking error in
+/// the last of 8 s, and the fastest joint velocity met.
+fn catch(v0: f64, seeded: bool) -> (f64, f64) {
+    let (mut w, mut c) = setup(Case::I, 0.05, 0.0);
+    let q0 = w.positions().to_vec();
+    w.set_state(&q0, &vec![v0; q0.len()]).unwrap();
+    w.set_command(&vec![0.0; q0.len()]).unwrap();
+    for _ in 0..300 * steps(&w) {
+        w.step().unwrap();
+    }
+    let (mut worst, mut fastest) = (0.0f64, 0.0f64);
+    for k in 0..8000 {
+        let q = w.measured_positions().to_vec();
+        let v = w.velocities().to_vec();
+        let e = c
+            .update_measured(w.time(), &q, seeded.then_some(&v[..]))
+            .unwrap()
+            .effort
+            .clone();
+        w.set_command(&e).unwrap();
+        for _ in 0..steps(&w) {
+            w.step().unwrap();
+        }
+        fastest = fastest.max(w.velocities().iter().fold(0.0, |a, x| a.max(x.abs())));
+        if k >= 7000 {
+            worst = worst.max(tracking_error(&w, &c));
+        }
+    }
+    (worst, fastest)
+}
+
+#[test]
+fn a_controller_started_on_a_swinging_arm_catches_it() {
+    for v0 in [-8.0, 4.0, 8.0] {
+        let (worst, fastest) = catch(v0, true);
+        eprintln!("thrown at {v0} rad/s: worst tracking in the last second {worst:.2e} rad, fastest joint {fastest:.1} rad/s");
+        assert!(worst < 1e-3, "thrown at {v0} rad/s: {worst} rad");
+    }
+    // Without the measured velocity θ̂2 starts at 0 and the same arm is lost (it spins).
+    let (worst, fastest) = catch(8.0, false);
+    eprintln!(
+        "thrown at 8 rad/s, no velocity given: worst {worst:.1} rad, fastest {fastest:.1} rad/s"
+    );
+    assert!(worst > 1.0, "{worst}");
+}
