@@ -4,6 +4,8 @@
 # DURATION seconds, nothing else on the graph. Prints the simulator's loop statistics as JSON:
 # round trip (state published -> command received) p50/p99/max, missed cycles, steps/s.
 # Usage: launch_scripts/bench_loop.sh [DURATION_S=60] [realtime|lockstep]
+# BENCH_ARGS (environment) adds parameters to both nodes, e.g. BENCH_ARGS="-p
+# cpu_dma_latency_us:=-1" to measure without the CPU wake-up latency request.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -17,10 +19,12 @@ LOGDIR="$(mktemp -d)"
 source "$ROOT/launch_scripts/lib.sh"
 trap stop_pids EXIT
 # Case II runs 12 s of reference and then holds; the loop keeps running for DUR seconds.
-"$BIN/smcspo_node" --ros-args -p scenario:=II 2> "$LOGDIR/controller.log" &
+# shellcheck disable=SC2086 # BENCH_ARGS is a list of words
+"$BIN/smcspo_node" --ros-args -p scenario:=II ${BENCH_ARGS:-} 2> "$LOGDIR/controller.log" &
 PIDS+=("$!")
 sleep 0.5
-"$BIN/dual_arm_sim" --ros-args -p scenario:=II -p mode:="$MODE" -p stats_file:="$LOGDIR/loop_stats.json" 2> "$LOGDIR/sim.log" &
+# shellcheck disable=SC2086
+"$BIN/dual_arm_sim" --ros-args -p scenario:=II -p mode:="$MODE" -p stats_file:="$LOGDIR/loop_stats.json" ${BENCH_ARGS:-} 2> "$LOGDIR/sim.log" &
 SIM=$!
 PIDS+=("$SIM")
 sleep "$DUR"

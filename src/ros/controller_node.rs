@@ -90,6 +90,8 @@ fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> Param
         )
         .range_f64(1e-3, 10.0)
         .string("safe_command", "gravity", "while stale: zero | gravity")
+        .int(super::latency::PARAM, 0, super::latency::PARAM_HELP)
+        .range_i64(-1, i32::MAX as i64)
 }
 
 /// Run the node until SIGINT/SIGTERM. Errors name the parameter, file or topic.
@@ -202,6 +204,9 @@ async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), Stri
         .create_service::<Trigger>("~/reset")
         .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
+    // Held from here (start-up checks passed) until the node exits.
+    let _latency =
+        super::latency::hold_from_param(p.i64(super::latency::PARAM).map_err(|e| e.to_string())?);
     log::info!(
         "{fqn} ready on domain {}: case {case}, {} decoupling, {} estimator, joints [{}]",
         node.domain_id(),

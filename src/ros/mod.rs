@@ -11,6 +11,7 @@ pub mod clock;
 pub mod context;
 pub mod controller_node;
 pub mod joint_input;
+pub mod latency;
 pub mod logging;
 pub mod msgs;
 pub mod node;

@@ -83,6 +83,8 @@ fn decls() -> ParamDecls {
             "lockstep: wait for this many joint_states subscribers (and an effort publisher) before the first step",
         )
         .range_i64(0, 100)
+        .int(super::latency::PARAM, 0, super::latency::PARAM_HELP)
+        .range_i64(-1, i32::MAX as i64)
 }
 
 /// How often a running simulator rewrites `stats_file` (a soak reads it as it goes).
@@ -106,25 +108,82 @@ pub struct LoopStats {
 }
 
 impl LoopStats {
-    /// Fill in the derived figures and write them as one JSON line to `file` (if not empty),
-    /// through a temporary file and a rename, so that a reader never sees half of it.
-    fn write(&mut self, hist: &Histogram, started: Instant, sim_time_s: f64, file: &str) -> String {
+    /// Fill in the derived figures; the statistics as one JSON line.
+    fn snapshot(&mut self, hist: &Histogram, started: Instant, sim_time_s: f64) -> String {
         self.wall_s = started.elapsed().as_secs_f64();
         self.sim_time_s = sim_time_s;
         self.steps_per_s = self.cycles as f64 / self.wall_s.max(1e-9);
         self.round_trip_p50_us = hist.quantile(0.5);
         self.round_trip_p99_us = hist.quantile(0.99);
         self.round_trip_max_us = hist.max_us;
-        let json = serde_json::to_string(self).unwrap_or_default();
-        if !file.is_empty() {
-            let tmp = format!("{file}.tmp");
-            if let Err(e) =
-                std::fs::write(&tmp, format!("{json}\n")).and_then(|()| std::fs::rename(&tmp, file))
-            {
-                log::error!("parameter 'stats_file': cannot write '{file}': {e}");
-            }
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// Write `json` to `file` through a temporary file and a rename, so that a reader never sees
+/// half of it.
+fn write_stats(file: &str, json: &str) {
+    let tmp = format!("{file}.tmp");
+    if let Err(e) =
+        std::fs::write(&tmp, format!("{json}\n")).and_then(|()| std::fs::rename(&tmp, file))
+    {
+        log::error!("parameter 'stats_file': cannot write '{file}': {e}");
+    }
+}
+
+/// The periodic writes of `stats_file`, on a thread of their own: a file write took up to
+/// 3 ms here (perf sched), three periods of the loop.
+struct StatsFile {
+    file: String,
+    tx: Option<std::sync::mpsc::Sender<String>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StatsFile {
+    fn new(file: String) -> Result<StatsFile, String> {
+        if file.is_empty() {
+            return Ok(StatsFile {
+                file,
+                tx: None,
+                thread: None,
+            });
         }
-        json
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        let f = file.clone();
+        let thread = std::thread::Builder::new()
+            .name("stats-file".into())
+            .spawn(move || {
+                for json in rx {
+                    write_stats(&f, &json);
+                }
+            })
+            .map_err(|e| format!("cannot start the stats_file thread: {e}"))?;
+        Ok(StatsFile {
+            file,
+            tx: Some(tx),
+            thread: Some(thread),
+        })
+    }
+
+    fn enabled(&self) -> bool {
+        self.tx.is_some()
+    }
+
+    fn send(&self, json: String) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(json);
+        }
+    }
+
+    /// The last write, after the pending ones.
+    fn finish(mut self, json: &str) {
+        drop(self.tx.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        if !self.file.is_empty() {
+            write_stats(&self.file, json);
+        }
     }
 }
 
@@ -180,12 +239,11 @@ impl Publishers {
         self.publish_state(w, names) & self.publish_truth(w, names, tips)
     }
 
-    /// What the loop waits for: `joint_states` (first, it is on the critical path), `/clock`.
+    /// What the loop waits for: `joint_states`, alone on the critical path.
     fn publish_state(&self, w: &World, names: &[String]) -> bool {
         let st = stamp(w.time());
         let truth = w.truth();
-        let ok = self
-            .js
+        self.js
             .publish(joint_state(
                 st,
                 names,
@@ -193,17 +251,18 @@ impl Publishers {
                 w.velocities(),
                 &truth.applied_effort,
             ))
-            .is_ok();
-        ok & self.clock.publish(Clock { clock: st }).is_ok()
+            .is_ok()
     }
 
-    /// The ground truth of the current state. Published off the loop's critical path (once the
-    /// command for this state is in), so that its four messages do not delay the controller;
-    /// subscribers join by stamp.
+    /// `/clock` and the ground truth of the current state. Published off the loop's critical
+    /// path (once the command for this state is in): a `/clock` sent with `joint_states` reaches
+    /// the controller's process as it computes (ros2-client's spinner subscribes to it) and
+    /// cost the round trip tens of µs; subscribers of the truth join by stamp.
     fn publish_truth(&self, w: &World, names: &[String], tips: &[String]) -> bool {
         let st = stamp(w.time());
         let truth = w.truth();
-        let mut ok = self
+        let mut ok = self.clock.publish(Clock { clock: st }).is_ok();
+        ok &= self
             .truth_js
             .publish(joint_state(
                 st,
@@ -259,7 +318,7 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
     };
     let rate_hz = f("rate_hz")?;
     let command_timeout = Duration::from_secs_f64(f("command_timeout")?);
-    let stats_file = s("stats_file")?;
+    let stats_out = StatsFile::new(s("stats_file")?)?;
     let loop_period = f("loop_period")?;
 
     let desc_sub = node
@@ -311,6 +370,9 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
         .create_service::<Trigger>("~/reset")
         .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
+    // Held from here (start-up checks passed) until the node exits.
+    let _latency =
+        super::latency::hold_from_param(p.i64(super::latency::PARAM).map_err(|e| e.to_string())?);
     log::info!(
         "{} ready on domain {}: case {case}, {} at {rate_hz} Hz ({} physics steps of {} s per publish)",
         node.names().fully_qualified_node_name(),
@@ -417,6 +479,11 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
                     if !answered {
                         hist.add(last_pub.elapsed());
                         answered = true;
+                        // The idle part of the cycle: the figures here, the file elsewhere.
+                        if !lockstep && stats_out.enabled() && last_stats.elapsed() >= STATS_EVERY {
+                            last_stats = Instant::now();
+                            stats_out.send(stats.snapshot(&hist, started, world.time()));
+                        }
                     }
                     if lockstep && !frozen {
                         frozen = !step(&mut world, steps_per_publish);
@@ -442,10 +509,6 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
                             answered = false;
                         }
                         continue;
-                    }
-                    if !stats_file.is_empty() && last_stats.elapsed() >= STATS_EVERY {
-                        last_stats = Instant::now();
-                        stats.write(&hist, started, world.time(), &stats_file);
                     }
                     if last_cmd.is_none() {
                         // No controller yet: hold the world at its initial state instead of
@@ -528,7 +591,8 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
     if truth_pending {
         pubs.publish_truth(&world, &names, &tips);
     }
-    let json = stats.write(&hist, started, world.time(), &stats_file);
+    let json = stats.snapshot(&hist, started, world.time());
+    stats_out.finish(&json);
     log::info!("loop statistics: {json}");
     // The endpoints drop here, before the node shuts down (they keep the participant alive).
     Ok(())

@@ -19,6 +19,7 @@ import math
 import random
 import re
 import signal
+import struct
 import subprocess
 import time
 import xml.etree.ElementTree as ET
@@ -539,6 +540,40 @@ def test_reset_services_answer_success(start_nodes, peer):
 
 # --------------------------------------------------------------------------
 # 6. SIGINT
+
+
+def cpu_latency_target():
+    """The kernel's CPU wake-up latency target (µs): the smallest request held; None when
+    /dev/cpu_dma_latency cannot be read (not root)."""
+    try:
+        with open("/dev/cpu_dma_latency", "rb") as f:
+            return struct.unpack("i", f.read(4))[0]
+    except OSError:
+        return None
+
+
+@pytest.mark.parametrize("exe,node", [(CTL_EXE, CTL), (SIM_EXE, SIM)])
+def test_nodes_hold_the_cpu_latency_request_while_running(spawn_rust, peer, exe, node):
+    """Each node holds a 0 µs CPU wake-up latency request (cpu_dma_latency_us, default 0) from
+    the end of its start-up to its exit, and says so; -1 leaves the system alone. Where the
+    device is readable (root, as in CI) the kernel's target shows it: 0 while the node runs,
+    back to the system's value after it exits."""
+    before = cpu_latency_target()
+    p = start_node(spawn_rust, peer, exe, node)
+    err = p.stderr()
+    if before is None:
+        assert "parameter 'cpu_dma_latency_us': cannot open /dev/cpu_dma_latency" in err, err
+    else:
+        assert before > 0, "another process holds a request: the test cannot tell"
+        assert "holding a CPU wake-up latency request of 0 µs (/dev/cpu_dma_latency)" in err, err
+        assert cpu_latency_target() == 0
+    assert p.stop() == 0
+    assert cpu_latency_target() == before
+
+    p = start_node(spawn_rust, peer, exe, node, "--ros-args", "-p", "cpu_dma_latency_us:=-1")
+    assert "cpu_dma_latency" not in p.stderr()
+    assert cpu_latency_target() == before
+    assert p.stop() == 0
 
 
 def test_sigint_exits_zero_and_leaves_graph(start_nodes, peer, tmp_path):
