@@ -224,13 +224,12 @@ def test_graph_shows_nodes_topics_and_services(start_nodes, peer, param_client):
     assert ctl.running() and sim.running()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "ros2-client 0.12.1 (latest) bug: every Node's Spinner subscribes /clock as "
-    "builtin_interfaces/msg/Time instead of rosgraph_msgs/msg/Clock (the bug rclpy#303 and "
-    "rclnodejs#927 had), so the graph lists two types for /clock and `ros2 topic echo /clock` "
-    "refuses the topic ('more than one type'); RustDDS also logs 'Inconsistent topic update'."))
-def test_clock_topic_has_one_type(spawn_rust, peer):
-    start_node(spawn_rust, peer, SIM_EXE, SIM)
+def test_clock_topic_has_one_type(start_nodes, peer):
+    """/clock has one type on the graph, rosgraph_msgs/msg/Clock, so that `ros2 topic echo
+    /clock` takes it. ros2-client 0.12.1's spinner subscribed it as builtin_interfaces/msg/Time
+    (the bug rclpy#303 and rclnodejs#927 had); the package builds a patched copy
+    (vendor/ros2-client/PATCHED.md). Both nodes: each one's spinner subscribes /clock."""
+    start_nodes()
     peer.wait_for_topic("/clock", "rosgraph_msgs/msg/Clock")
     peer.spin_for(0.5)
     assert peer.topic_types()["/clock"] == ["rosgraph_msgs/msg/Clock"]
