@@ -4,8 +4,8 @@
 //!    `urdf/dual_arm.urdf` (span deletion and duplication, number replacement, joint type swaps,
 //!    link renames, extra links hung off the chain): never a panic, every error names the file
 //!    and the element, every accepted model has positive finite masses and finite, symmetric
-//!    CRBA / finite ABA. Finite but absurd magnitudes (1e70 m offsets) are a known gap, kept as
-//!    `#[ignore]`d tests.
+//!    CRBA / finite ABA, also when the numbers are finite but absurd (offsets of 1e70 m, masses
+//!    of 1e300 kg: refused by name, beyond `MAX_OFFSET_M`, `MAX_MASS_KG`, `MAX_INERTIA_KG_M2`).
 //! 2. CDR decoding of `JointState` and `Float64MultiArray`: arbitrary bytes never panic; valid
 //!    messages (NaN payloads, infinities, empty arrays, long names) round-trip bit for bit;
 //!    every truncation is a named error.
@@ -642,10 +642,8 @@ proptest! {
 proptest! {
     #![proptest_config(config(1024))]
 
-    /// Known gap (see `urdf_far_placements_are_refused`): the loader accepts finite but absurd
-    /// magnitudes (offsets of 1e70 m and more), and the dynamics then overflow.
+    /// Finite but absurd magnitudes: refused by name, or a model whose dynamics stay finite.
     #[test]
-    #[ignore = "known gap: the URDF loader has no magnitude bounds; offsets >= ~1e70 m overflow ABA/CRBA"]
     fn urdf_huge_numbers_accepted_models_are_sane(
         muts in prop::collection::vec(mutation(huge_number_text()), 1..3),
         (q, v, tau) in joint_samples(),
@@ -722,10 +720,9 @@ fn urdf_non_finite_branch_origin_is_refused() {
     }
 }
 
-/// Finite but absurd placements: accepted today, and the dynamics overflow (see the ignored
-/// property above). Either refuse them by name or keep the dynamics finite.
+/// Finite but absurd placements (they overflowed the dynamics before the loader had bounds):
+/// refused, naming the file and the element.
 #[test]
-#[ignore = "known gap: the URDF loader has no magnitude bounds"]
 fn urdf_far_placements_are_refused() {
     let cases = [
         // zero-mass tip link merged 1e155 m away: 0 * inf in Inertia::add -> NaN inertia
@@ -748,9 +745,15 @@ fn urdf_far_placements_are_refused() {
     let z = [0.0; 16];
     for (from, to) in cases {
         assert!(real_urdf().contains(from));
-        if let Ok(m) = build(&real_urdf().replacen(from, to, 1)) {
-            let r = check_model(&m, &q, &z, &z);
-            assert!(r.is_ok(), "{to}: {r:?}");
+        match build(&real_urdf().replacen(from, to, 1)) {
+            Ok(m) => panic!("{to}: accepted ({:?})", check_model(&m, &q, &z, &z)),
+            Err(e) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains(URDF_FILE) && msg.contains("is beyond"),
+                    "{to}: {msg}"
+                );
+            }
         }
     }
 }

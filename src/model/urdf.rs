@@ -158,16 +158,8 @@ fn build_chain(
     // Placement of the current link frame in the last moving body's frame (or in the world).
     let mut pending = Pose::IDENTITY;
     for j in path {
-        let origin = Pose::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
         let where_ = format!("joint '{}'", j.name);
-        if !origin
-            .trans
-            .iter()
-            .chain(origin.rot.iter())
-            .all(|x| x.is_finite())
-        {
-            return Err(err(where_, "<origin> is not finite".into()));
-        }
+        let origin = checked_origin(&j.origin).map_err(|r| err(where_.clone(), r))?;
         let child = links[j.child.link.as_str()];
         let kind = match j.joint_type {
             urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
@@ -292,19 +284,38 @@ fn merge_fixed_branches(
                 ),
             });
         }
-        let at = placement.compose(&Pose::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0));
-        if !at.trans.iter().chain(at.rot.iter()).all(|x| x.is_finite()) {
-            return Err(ModelError::Invalid {
-                file: file.to_string(),
-                element: format!("joint '{}'", c.name),
-                reason: "<origin> is not finite".into(),
-            });
-        }
+        let origin = checked_origin(&c.origin).map_err(|reason| ModelError::Invalid {
+            file: file.to_string(),
+            element: format!("joint '{}'", c.name),
+            reason,
+        })?;
+        let at = placement.compose(&origin);
         let child = links[c.child.link.as_str()];
         *body = body.add(&link_inertia(file, child)?.transformed(&at));
         merge_fixed_branches(file, arm, &c.child.link, &at, path, children, links, body)?;
     }
     Ok(())
+}
+
+/// Largest offset accepted in an `<origin xyz>` (m). Far beyond any arm, and small enough that
+/// the dynamics of a chain of such offsets stay finite in f64 (1e70 m overflowed ABA).
+pub const MAX_OFFSET_M: f64 = 1e3;
+/// Largest link mass accepted (kg).
+pub const MAX_MASS_KG: f64 = 1e6;
+/// Largest principal moment of inertia accepted (kg·m²): `MAX_MASS_KG` at 30 m.
+pub const MAX_INERTIA_KG_M2: f64 = 1e9;
+
+/// The pose of an `<origin>`: finite, each offset within ±`MAX_OFFSET_M`.
+fn checked_origin(o: &urdf_rs::Pose) -> Result<Pose, String> {
+    if !o.xyz.0.iter().chain(&o.rpy.0).all(|x| x.is_finite()) {
+        return Err("<origin> is not finite".into());
+    }
+    if let Some(x) = o.xyz.0.iter().find(|x| x.abs() > MAX_OFFSET_M) {
+        return Err(format!(
+            "<origin xyz> offset {x:e} m is beyond ±{MAX_OFFSET_M:e} m"
+        ));
+    }
+    Ok(Pose::from_xyz_rpy(o.xyz.0, o.rpy.0))
 }
 
 /// A link's inertia in its own frame; checks mass and positive-definiteness.
@@ -332,6 +343,11 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
     if m < 0.0 {
         return Err(err(format!("<mass value=\"{m}\"> must be positive")));
     }
+    if m > MAX_MASS_KG {
+        return Err(err(format!(
+            "<mass value=\"{m:e}\"> is beyond {MAX_MASS_KG:e} kg"
+        )));
+    }
     if m == 0.0 {
         if tensor.norm() != 0.0 {
             return Err(err("zero <mass> with a non-zero <inertia>".into()));
@@ -345,7 +361,13 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
             "<inertia> is not positive-definite (smallest eigenvalue {min:e})"
         )));
     }
-    let origin = Pose::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
+    let max = eig.max();
+    if max > MAX_INERTIA_KG_M2 {
+        return Err(err(format!(
+            "<inertia> principal moment {max:e} kg m^2 is beyond {MAX_INERTIA_KG_M2:e}"
+        )));
+    }
+    let origin = checked_origin(&i.origin).map_err(&err)?;
     let body = Inertia {
         mass: m,
         com: Vector3::zeros(),
