@@ -26,6 +26,7 @@ control:
   max_dt_s: 0.05
   # The estimate is marked invalid for this long (s) after a (re)start.
   warmup_s: 0.1
-  # After a silence the plant ran through on the safe command, the command ramps from that held
-  # command to the control law's over this long (s); 0 switches at once.
+  # When running observers restart (a silence or a gap longer than max_dt_s the plant ran
+  # through), the command ramps from the one the plant last had (the held safe command or the
+  # last control command) to the control law's over this long (s); 0 switches at once.
   resume_ramp_s: 0.05

@@ -141,6 +141,40 @@ fn a_plant_that_ran_on_resumes_from_the_held_command_without_a_jump() {
     assert!(err < 1e-3 && err0 < 1e-3, "{err} {err0}");
 }
 
+/// Case IV to 1.2 s, 0.1 s (> max_dt_s = 0.05 s) of the plant alone on the last command, then
+/// measurements again: that last command and the 101 commands after the gap.
+fn gap_run(ramp_s: f64) -> (Vec<f64>, Vec<Vec<f64>>, f64) {
+    let (mut w, mut c) = setup(Case::IV, ramp_s, 0.0);
+    let mut last = Vec::new();
+    for _ in 0..1200 {
+        last = cycle(&mut w, &mut c);
+    }
+    for _ in 0..100 * steps(&w) {
+        w.step().unwrap();
+    }
+    let mut after = vec![cycle(&mut w, &mut c)];
+    assert!(c.output().reinitialised);
+    for _ in 0..100 {
+        after.push(cycle(&mut w, &mut c));
+    }
+    (last, after, tracking_error(&w, &c))
+}
+
+/// A gap longer than `max_dt_s` with no stale period in between (a caller that polls slowly,
+/// a lost burst): the plant ran on the last control command, and the restart ramps from it.
+#[test]
+fn a_gap_the_plant_ran_through_ramps_from_the_last_command() {
+    let (last, after, err) = gap_run(0.05);
+    let (_, after0, _) = gap_run(0.0);
+    let jump0 = max_abs_diff(&after0[0], &last);
+    let step = max_step(&after);
+    eprintln!("after a 0.1 s gap: without the ramp a jump of {jump0:.3} N m, with it the last command, then at most {step:.3} N m per cycle");
+    assert!(jump0 > 0.1, "{jump0}");
+    assert_eq!(after[0], last);
+    assert!(step <= jump0 / 8.0, "{step} vs {jump0}");
+    assert!(err < 1e-3, "{err}");
+}
+
 /// Case I's arms thrown at `v0` rad/s on every joint, 0.3 s without torque (frictionless),
 /// then a new controller, with or without the measured velocity: the worst tracking error in
 /// the last of 8 s, and the fastest joint velocity met.

@@ -76,8 +76,10 @@ pub struct ControlParams {
     pub max_dt_s: f64,
     /// After a (re)start the estimate is marked invalid for this long (s).
     pub warmup_s: f64,
-    /// After a silence in which the plant ran on the safe command, the command ramps from
-    /// that held command to the control law's over this long (s): no torque jump on resume.
+    /// When running observers restart (a silence or a gap longer than `max_dt_s` that the
+    /// plant ran through), the command ramps from the one the plant last had (the held safe
+    /// command, or the last control command) to the control law's over this long (s): no
+    /// torque jump on resume.
     pub resume_ramp_s: f64,
     /// Reference of every joint, by joint name.
     pub reference: BTreeMap<String, JointReference>,
@@ -263,11 +265,11 @@ pub struct Controller {
     /// measurement whether the plant ran on in the meantime.
     resume_pending: bool,
     /// The command held while the input was stale ([`Controller::safe_effort`]), and whether
-    /// it was held since the last control cycle.
+    /// it was held since the last control cycle; on a restart, the command to ramp from.
     held: Vec<f64>,
     holding: bool,
-    /// Stamp of the first cycle after a silence the plant ran through, while the ramp from
-    /// `held` lasts.
+    /// Stamp of the first cycle after a restart of running observers (a silence the plant ran
+    /// through, a gap), while the ramp from `held` lasts.
     ramp_from_t: Option<f64>,
     t_origin: f64,
     t_valid_from: f64,
@@ -567,9 +569,13 @@ impl Controller {
                 *o = SpoState::moving(qj, qd.map_or(0.0, |v| v[j]), psi0, g);
             }
             self.t_valid_from = t + self.params.warmup_s;
-            // The plant ran on the held command through the silence: start from it.
-            self.ramp_from_t =
-                (resumed && self.holding && self.params.resume_ramp_s > 0.0).then_some(t);
+            // A restart of running observers: the plant ran on through the gap on the held
+            // safe command, or on the last control command; start from that one.
+            let running = self.t_prev.is_some();
+            if running && !self.holding {
+                self.held.copy_from_slice(&self.out.effort);
+            }
+            self.ramp_from_t = (running && self.params.resume_ramp_s > 0.0).then_some(t);
         } else {
             spo::advance_all(
                 &mut self.obs,
