@@ -41,7 +41,7 @@ fn pre_param(args: &RosArgs, fqn: &str, name: &str, default: &str) -> Result<Str
 fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> ParamDecls {
     let urdf = scenario::default_urdf().display().to_string();
     let ctl = scenario::default_control_params().display().to_string();
-    ParamDecls::new()
+    super::latency::declare(ParamDecls::new())
         .string(
             "robot_description_file",
             &urdf,
@@ -90,8 +90,6 @@ fn decls(design: &JointDesign, control: &crate::control::ControlParams) -> Param
         )
         .range_f64(1e-3, 10.0)
         .string("safe_command", "gravity", "while stale: zero | gravity")
-        .int(super::latency::PARAM, 0, super::latency::PARAM_HELP)
-        .range_i64(-1, i32::MAX as i64)
 }
 
 /// Run the node until SIGINT/SIGTERM. Errors name the parameter, file or topic.
@@ -205,8 +203,7 @@ async fn serve(node: &mut RosNode, fqn: &str, ctl_file: &str) -> Result<(), Stri
         .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
     // Held from here (start-up checks passed) until the node exits.
-    let _latency =
-        super::latency::hold_from_param(p.i64(super::latency::PARAM).map_err(|e| e.to_string())?);
+    let _latency = super::latency::hold(&p)?;
     log::info!(
         "{fqn} ready on domain {}: case {case}, {} decoupling, {} estimator, joints [{}]",
         node.domain_id(),

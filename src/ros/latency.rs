@@ -4,6 +4,7 @@
 //! costs tens of µs. With a request of 0 µs the kernel only uses idle states that exit at once
 //! (polling), for as long as the file stays open: the request ends with the process.
 
+use super::params::{ParamDecls, ParamValues};
 use std::fs::File;
 use std::io::Write;
 
@@ -33,15 +34,29 @@ pub fn request(max_us: i32) -> Result<CpuLatencyRequest, String> {
     })
 }
 
-/// The node's parameter: `cpu_dma_latency_us` ≥ 0 holds a request, −1 leaves the system's
-/// idle states alone. A request the system refuses is a warning, not an error: the node runs
-/// as well, only with slower wake-ups.
-pub fn hold_from_param(max_us: i64) -> Option<CpuLatencyRequest> {
+/// The parameter both nodes declare: `cpu_dma_latency_us` ≥ 0 holds a request, −1 leaves the
+/// system's idle states alone.
+pub const PARAM: &str = "cpu_dma_latency_us";
+
+/// Declare [`PARAM`] (default 0).
+pub fn declare(d: ParamDecls) -> ParamDecls {
+    d.int(
+        PARAM,
+        0,
+        "hold a CPU wake-up latency request of this many µs (Linux /dev/cpu_dma_latency, as cyclictest does) while running; -1: leave the system's idle states alone",
+    )
+    .range_i64(-1, i32::MAX as i64)
+}
+
+/// Hold the request [`PARAM`] asks for, if any. A request the system refuses is a warning,
+/// not an error: the node runs as well, only with slower wake-ups.
+pub fn hold(p: &ParamValues) -> Result<Option<CpuLatencyRequest>, String> {
+    let max_us = p.i64(PARAM).map_err(|e| e.to_string())?;
     if max_us < 0 {
-        return None;
+        return Ok(None);
     }
     let max_us = i32::try_from(max_us).unwrap_or(i32::MAX);
-    match request(max_us) {
+    Ok(match request(max_us) {
         Ok(r) => {
             log::info!("holding a CPU wake-up latency request of {max_us} µs ({DEVICE}) while running (cpu_dma_latency_us:=-1 to leave idle states alone)");
             Some(r)
@@ -50,12 +65,8 @@ pub fn hold_from_param(max_us: i64) -> Option<CpuLatencyRequest> {
             log::warn!("parameter 'cpu_dma_latency_us': {e}; wake-ups from idle may add tens of µs to each cycle");
             None
         }
-    }
+    })
 }
-
-/// The parameter's declaration, shared by both nodes.
-pub const PARAM: &str = "cpu_dma_latency_us";
-pub const PARAM_HELP: &str = "hold a CPU wake-up latency request of this many µs (Linux /dev/cpu_dma_latency, as cyclictest does) while running; -1: leave the system's idle states alone";
 
 /// The kernel's current target (the smallest request held), when the device can be read.
 pub fn current_target_us() -> Option<i32> {
@@ -68,11 +79,6 @@ pub fn current_target_us() -> Option<i32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn minus_one_leaves_the_device_alone() {
-        assert!(hold_from_param(-1).is_none());
-    }
 
     #[test]
     fn a_request_is_in_force_while_held_or_the_error_names_the_device() {

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 pub const NODE_NAME: &str = "dual_arm_sim";
 
 fn decls() -> ParamDecls {
-    ParamDecls::new()
+    super::latency::declare(ParamDecls::new())
         .string(
             "robot_description_file",
             &scenario::default_urdf().display().to_string(),
@@ -83,8 +83,6 @@ fn decls() -> ParamDecls {
             "lockstep: wait for this many joint_states subscribers (and an effort publisher) before the first step",
         )
         .range_i64(0, 100)
-        .int(super::latency::PARAM, 0, super::latency::PARAM_HELP)
-        .range_i64(-1, i32::MAX as i64)
 }
 
 /// How often a running simulator rewrites `stats_file` (a soak reads it as it goes).
@@ -371,8 +369,7 @@ async fn serve(node: &mut RosNode) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     node.start_spinner().map_err(|e| e.to_string())?;
     // Held from here (start-up checks passed) until the node exits.
-    let _latency =
-        super::latency::hold_from_param(p.i64(super::latency::PARAM).map_err(|e| e.to_string())?);
+    let _latency = super::latency::hold(&p)?;
     log::info!(
         "{} ready on domain {}: case {case}, {} at {rate_hz} Hz ({} physics steps of {} s per publish)",
         node.names().fully_qualified_node_name(),
