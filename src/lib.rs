@@ -1,14 +1,12 @@
-//! SMCSPO: sensorless reaction-force estimation for robot arms with sliding mode control and a
-//! sliding perturbation observer (Kallu, Jie, Lee), as a ROS 2 package.
-//!
-//! Layers, bottom up: [`model`] (URDF, rigid-body dynamics), [`control`] (observer, controller,
-//! estimators), [`sim`] (the dual-arm world), [`params`] (YAML), [`offline`] (scenarios, metrics,
-//! plots, benchmarks in one process) and [`ros`] (the thin ROS 2 adapters). Only `ros` knows ROS.
+//! The ROS 2 package `smcspo`: the controller node, the simulator node and the monitor, as
+//! thin adapters between ROS 2 messages and [`smcspo_core`] on [`ros2_infra`]. A node reads
+//! messages, calls the core's state machines ([`smcspo_core::supervise`]) and writes messages;
+//! its parameters are one table over a typed configuration ([`controller_node::PARAMS`],
+//! [`sim_node::PARAMS`]).
 
-pub mod control;
-pub mod model;
-pub mod offline;
-pub mod params;
-pub mod ros;
-pub mod scenario;
-pub mod sim;
+pub mod controller_node;
+pub mod messages;
+pub mod monitor;
+pub mod param_docs;
+pub mod robot_description;
+pub mod sim_node;

@@ -2,15 +2,16 @@
 //! from the topics equal the offline run's (same code, same seed). The processes are started
 //! here and stopped by pid, whatever happens.
 
-use smcspo::offline::closed_loop::{self, LoopOptions};
-use smcspo::offline::report::{compute_metrics, Metrics, RunMeta};
-use smcspo::params::Case;
-use smcspo::ros::args::{NameResolver, RosArgs};
-use smcspo::ros::context::DdsEnv;
-use smcspo::ros::monitor::{Monitor, Until};
-use smcspo::ros::node::RosNode;
-use smcspo::ros::params::ParamDecls;
-use smcspo::scenario;
+use ros2_infra::args::{NameResolver, RosArgs};
+use ros2_infra::context::{default_lock_dir, lease_domain, DdsEnv};
+use ros2_infra::node::RosNode;
+use ros2_infra::params::ParamDecls;
+use smcspo::monitor::{Monitor, Until};
+use smcspo_core::closed_loop::{self, LoopOptions};
+use smcspo_core::metrics::{compute_metrics, Metrics};
+use smcspo_core::params::Case;
+use smcspo_core::record::RunMeta;
+use smcspo_core::scenario;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -32,11 +33,6 @@ impl Drop for Proc {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
-}
-
-/// Domains 101..=200 are this test suite's (the Python tests take 1..=100).
-fn domain() -> u16 {
-    101 + (std::process::id() % 100) as u16
 }
 
 fn spawn(bin: &'static str, path: &str, domain: u16, args: &[&str]) -> Proc {
@@ -87,7 +83,9 @@ fn compare(dds: &Metrics, off: &Metrics) {
 
 #[test]
 fn lockstep_over_dds_matches_the_offline_run() {
-    let domain = domain();
+    // A domain of our own, leased as the Python tests lease theirs.
+    let lease = lease_domain(&default_lock_dir(), 1..=100).unwrap();
+    let domain = lease.id();
     let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
     let offline =
         compute_metrics(&closed_loop::run(&setup, &LoopOptions::default()).unwrap()).unwrap();
@@ -105,7 +103,9 @@ fn lockstep_over_dds_matches_the_offline_run() {
         };
         let mut node = RosNode::with_env(&args, names, env, ParamDecls::new(), None).unwrap();
         let arms = setup.model.chains.iter().map(|c| c.name.clone()).collect();
-        let mon = Monitor::new(&mut node, setup.model.joint_names(), arms).unwrap();
+        let world = smcspo_core::sim::World::new(setup.model.clone(), setup.sim.clone()).unwrap();
+        let axes = closed_loop::arm_axes(&world);
+        let mon = Monitor::new(&mut node, setup.model.joint_names(), arms, axes).unwrap();
         node.start_spinner().unwrap();
         // Controller first, then the simulator: it waits for both of us before its first step.
         let _ctl = spawn(

@@ -1,4 +1,5 @@
-"""Cross-check of our hand-written rigid-body dynamics (src/model/) against Pinocchio.
+"""Cross-check of our hand-written rigid-body dynamics (crates/smcspo-core/src/model/) against
+Pinocchio.
 
 For seeded random (q, v) configurations, `smcspo model --json` prints, per arm, the mass matrix,
 the generalised gravity, the bias h = C(q, v) v + g(q), the 6×n Jacobian of the tip link's origin
@@ -11,8 +12,8 @@ block over that arm's joints, and the blocks between arms must be zero.
 
 The binary is `target/release/smcspo` under the package root, or `$CARGO_TARGET_DIR/release/
 smcspo` when that variable is set, or whatever `SMCSPO_BIN` names. Build it first:
-`cargo build --release --bin smcspo`. The tests skip only when Pinocchio (PyPI `pin`) is not
-importable; a missing binary is a failure.
+`cargo build --release --bin smcspo`. Pinocchio (PyPI `pin`, in tests/requirements.txt) is
+required: without it the suite fails at import, as with a missing binary; it never skips.
 """
 
 import json
@@ -22,11 +23,8 @@ from pathlib import Path
 
 import pytest
 
-np = pytest.importorskip("numpy")
-pin = pytest.importorskip(
-    "pinocchio",
-    reason="Pinocchio is not importable: `pip install -r tests/python/requirements.txt` (PyPI 'pin')",
-)
+import numpy as np
+import pinocchio as pin
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -18,6 +18,7 @@ import json
 import math
 import random
 import re
+import os
 import signal
 import struct
 import subprocess
@@ -551,27 +552,39 @@ def cpu_latency_target():
         return None
 
 
+def holds_latency_request(pid: int) -> bool:
+    """Whether process `pid` has /dev/cpu_dma_latency open: a request is in force exactly as long
+    as its holder keeps the file open (the kernel's PM QoS interface)."""
+    fd_dir = Path(f"/proc/{pid}/fd")
+    for fd in fd_dir.iterdir():
+        try:
+            if os.readlink(fd) == "/dev/cpu_dma_latency":
+                return True
+        except OSError:
+            continue
+    return False
+
+
 @pytest.mark.parametrize("exe,node", [(CTL_EXE, CTL), (SIM_EXE, SIM)])
 def test_nodes_hold_the_cpu_latency_request_while_running(spawn_rust, peer, exe, node):
     """Each node holds a 0 µs CPU wake-up latency request (cpu_dma_latency_us, default 0) from
-    the end of its start-up to its exit, and says so; -1 leaves the system alone. Where the
-    device is readable (root, as in CI) the kernel's target shows it: 0 while the node runs,
-    back to the system's value after it exits."""
-    before = cpu_latency_target()
+    the end of its start-up to its exit, and says so; -1 leaves the system alone. Judged by the
+    node's own open file (other processes may hold requests of their own); where the device is
+    readable (root, as in CI) the kernel's target is then 0, whatever else is held."""
     p = start_node(spawn_rust, peer, exe, node)
     err = p.stderr()
-    if before is None:
+    if cpu_latency_target() is None:
         assert "parameter 'cpu_dma_latency_us': cannot open /dev/cpu_dma_latency" in err, err
+        assert not holds_latency_request(p.pid)
     else:
-        assert before > 0, "another process holds a request: the test cannot tell"
         assert "holding a CPU wake-up latency request of 0 µs (/dev/cpu_dma_latency)" in err, err
+        assert holds_latency_request(p.pid)
         assert cpu_latency_target() == 0
     assert p.stop() == 0
-    assert cpu_latency_target() == before
 
     p = start_node(spawn_rust, peer, exe, node, "--ros-args", "-p", "cpu_dma_latency_us:=-1")
     assert "cpu_dma_latency" not in p.stderr()
-    assert cpu_latency_target() == before
+    assert not holds_latency_request(p.pid)
     assert p.stop() == 0
 
 
@@ -609,6 +622,7 @@ CHANGED = {  # a valid value different from the file's for every key (arms: the 
     "decoupling": "paper", "estimator": "momentum", "lambda_d": 150.0, "eps0": 0.02,
     "eps": 2.0, "state_timeout": 0.1, "safe_command": "zero",
     "mode": "lockstep", "rate_hz": 500.0, "command_timeout": 0.2, "noise": False,
+    "cpu_dma_latency_us": -1, "loop_period": 100.0, "lockstep_subscribers": 0,
 }
 
 
@@ -627,7 +641,7 @@ def test_params_file_sections_address_each_node(start_nodes, peer, param_client,
     for node in (CTL, SIM):
         expected = {**doc["/**"]["ros__parameters"], **doc[node]["ros__parameters"]}
         assert_params(param_client(f"/{node}"), expected, node)
-    assert "case II, paper decoupling, momentum estimator" in ctl.stderr(), ctl.stderr()
+    assert "case II, model decoupling, spo estimator" in ctl.stderr(), ctl.stderr()
     assert "case II, lockstep" in sim.stderr(), sim.stderr()
 
 

@@ -17,23 +17,26 @@ from test_nodes_interop import SIM, start_nodes, wait_for_log  # noqa: F401 (fix
 def test_loop_period_runs_the_scenario_again_and_the_monitor_measures_each_run(
         start_nodes, spawn_rust, peer, tmp_path):
     stats = tmp_path / "loop_stats.json"
-    mon = spawn_rust("smcspo_monitor", "--duration", "1.0", "--runs", "3", "--noise", "off",
+    mon = spawn_rust("smcspo_monitor", "--duration", "3.0", "--runs", "3", "--noise", "off",
                      "--quiet")
     peer.spin_for(0.5)
     ctl, sim = start_nodes(sim_args=("--ros-args", "-p", "noise:=false", "-p",
-                                     "loop_period:=1.5", "-p", f"stats_file:={stats}"))
-    # Three runs of 1 s of sim time, each begun at a restart but the first.
-    code = mon.wait_exit(timeout=60.0)
+                                     "loop_period:=3.5", "-p", f"stats_file:={stats}"))
+    # Three runs of 3 s of sim time, each begun at a restart but the first: the metrics window
+    # (from t0 = 1 s) holds 2 s of samples of every run.
+    code = mon.wait_exit(timeout=90.0)
     assert code == 0, mon.stderr()
     runs = [json.loads(ln) for ln in mon.stdout().splitlines() if ln.startswith("{")]
     assert len(runs) == 3, mon.stdout()
     for r in runs:
         assert "error" not in r, r
-        assert r["noise"] is False and r["duration_s"] >= 1.0, r
+        assert r["noise"] is False and r["duration_s"] >= 3.0, r
+        # Judged on the whole window: 2 s at 1 kHz (a sample lost on the way may be missing).
+        assert r["window_samples"] >= 1900, r
         # Free motion from the home pose, noise off: the tracking of a closed loop, each time.
         assert r["tracking_max_rad"] < 1e-4, r
         assert r["free_peak_nm"] is not None and r["free_peak_nm"] < 0.01, r
-    err = wait_for_log(sim, "loop_period: 1.5 s done (2 times): the world starts again at t = 0")
+    err = wait_for_log(sim, "loop_period: 3.5 s done (2 times): the world starts again at t = 0")
     cerr = ctl.stderr()
     assert cerr.count("joint_states stamps restarted at") >= 2, cerr[-3000:]
     # The statistics file is there while the simulator runs, and counts the loops.

@@ -1,0 +1,754 @@
+//! SMCSPO control of every arm of a [`Model`]: per-joint sliding perturbation observer and
+//! sliding mode control, decoupling through the URDF model or the paper's constant inertia,
+//! the external-torque estimate and the end-effector wrench. Knows nothing of ROS or of the
+//! simulator: one call of [`Controller::update`] per position measurement.
+
+pub mod estimator;
+pub mod linalg;
+pub mod reference;
+pub mod spo;
+pub mod wrench;
+
+use crate::model::{self, ChainData, LinkFrame, Model, Wrench};
+use crate::params::{check_positive, check_range, ParamError, Validate};
+use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
+use nalgebra::{DMatrix, DVector};
+use reference::JointReference;
+use serde::Deserialize;
+use spo::{Desired, Gains, JointDesign, SpoState};
+use std::collections::BTreeMap;
+
+/// Longest chain the hot path supports without allocating (stack scratch).
+pub const MAX_JOINTS_PER_ARM: usize = 16;
+
+/// Accepted range of the observer bandwidth λd (rad/s): below 1 rad/s the estimate lags by
+/// seconds; above 1e4 the observer's poles are beyond any sampling rate a joint_states stream
+/// has.
+pub const LAMBDA_D_RANGE: (f64, f64) = (1.0, 1e4);
+/// Accepted range of the observer boundary layer ε0 (rad).
+pub const EPS0_RANGE: (f64, f64) = (1e-6, 10.0);
+/// Accepted range of the controller boundary layer ε (rad/s).
+pub const EPS_RANGE: (f64, f64) = (1e-6, 1e3);
+
+/// How the per-joint control `ū` becomes joint torque (eqs 28–30).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Decoupling {
+    /// `τ = M(θ̂) α3 ū + C(θ̂, θ̂̇) θ̂̇ + g(θ̂)` from the URDF: ψ is then M⁻¹τ_ext plus model
+    /// error, so `τ̂_ext = M ψ̂` holds during motion too (beyond the paper).
+    Model,
+    /// The paper's `u = A α3 ū`, f = 0, with A the configuration-independent part of M: ψ also
+    /// carries gravity, Coriolis and coupling (eq 8).
+    Paper,
+}
+
+impl Decoupling {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Decoupling::Model => "model",
+            Decoupling::Paper => "paper",
+        }
+    }
+}
+
+impl std::str::FromStr for Decoupling {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "model" => Ok(Decoupling::Model),
+            "paper" => Ok(Decoupling::Paper),
+            _ => Err(format!(
+                "unknown decoupling '{s}' (expected model or paper)"
+            )),
+        }
+    }
+}
+
+/// Controller parameters (the `control:` section of the parameter files). A missing key takes
+/// its [`Default`]; an unknown key is an error.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlParams {
+    pub decoupling: Decoupling,
+    pub estimator: EstimatorKind,
+    /// Design of every joint (eq 27): λd, ε0, ε and optional gain overrides.
+    pub design: JointDesign,
+    /// Per-joint replacements of `design`, by joint name.
+    #[serde(default)]
+    pub joint_design: BTreeMap<String, JointDesign>,
+    /// Damping μ of the least-squares wrench `F̂ = J (JᵀJ + μ²)⁻¹ τ̂` (SI units of J).
+    pub wrench_damping: f64,
+    /// Bandwidth K_O of the momentum observer (1/s).
+    pub momentum_gain: f64,
+    /// A measurement step longer than this (s), zero or negative re-initialises the observers.
+    pub max_dt_s: f64,
+    /// After a (re)start the estimate is marked invalid for this long (s).
+    pub warmup_s: f64,
+    /// When running observers restart (a silence or a gap longer than `max_dt_s` that the
+    /// plant ran through), the command ramps from the one the plant last had (the held safe
+    /// command, or the last control command) to the control law's over this long (s): no
+    /// torque jump on resume.
+    pub resume_ramp_s: f64,
+    /// Reference of every joint, by joint name.
+    pub reference: BTreeMap<String, JointReference>,
+}
+
+impl Default for ControlParams {
+    /// The design of `params/control.yaml`, without a reference (which is per scenario).
+    fn default() -> Self {
+        ControlParams {
+            decoupling: Decoupling::Model,
+            estimator: EstimatorKind::Spo,
+            design: JointDesign {
+                lambda_d: 120.0,
+                eps0: 0.01,
+                eps: 1.0,
+                k1: None,
+                k2: None,
+                alpha3: None,
+                c: None,
+                k_switch: None,
+                alpha1: 0.0,
+                alpha2: 0.0,
+            },
+            joint_design: BTreeMap::new(),
+            wrench_damping: 1e-3,
+            momentum_gain: 40.0,
+            max_dt_s: 0.05,
+            warmup_s: 0.1,
+            resume_ramp_s: 0.05,
+            reference: BTreeMap::new(),
+        }
+    }
+}
+
+impl Validate for ControlParams {
+    /// The checks that need no model (names are checked by [`ControlParams::validate`]).
+    fn validate_at(&self, prefix: &str) -> Result<(), ParamError> {
+        let check_design = |key: &str, d: &JointDesign| -> Result<(), ParamError> {
+            let range = |name: &str, x: f64, (lo, hi): (f64, f64)| {
+                check_range(&format!("{key}.{name}"), x, lo, hi)
+            };
+            range("lambda_d", d.lambda_d, LAMBDA_D_RANGE)?;
+            range("eps0", d.eps0, EPS0_RANGE)?;
+            range("eps", d.eps, EPS_RANGE)?;
+            for (name, v) in [
+                ("k1", d.k1),
+                ("k2", d.k2),
+                ("alpha3", d.alpha3),
+                ("c", d.c),
+                ("k_switch", d.k_switch),
+            ] {
+                if let Some(v) = v {
+                    check_positive(&format!("{key}.{name}"), v)?;
+                }
+            }
+            check_range(&format!("{key}.alpha1"), d.alpha1, 0.0, 1e9)?;
+            check_range(&format!("{key}.alpha2"), d.alpha2, 0.0, 1e12)?;
+            Ok(())
+        };
+        check_design(&format!("{prefix}.design"), &self.design)?;
+        for (name, d) in &self.joint_design {
+            check_design(&format!("{prefix}.joint_design.{name}"), d)?;
+        }
+        check_range(
+            &format!("{prefix}.wrench_damping"),
+            self.wrench_damping,
+            0.0,
+            1e3,
+        )?;
+        check_positive(&format!("{prefix}.momentum_gain"), self.momentum_gain)?;
+        check_range(&format!("{prefix}.max_dt_s"), self.max_dt_s, 1e-6, 10.0)?;
+        check_range(&format!("{prefix}.warmup_s"), self.warmup_s, 0.0, 100.0)?;
+        check_range(
+            &format!("{prefix}.resume_ramp_s"),
+            self.resume_ramp_s,
+            0.0,
+            10.0,
+        )?;
+        for (name, r) in &self.reference {
+            r.validate(&format!("{prefix}.reference.{name}"))?;
+        }
+        Ok(())
+    }
+}
+
+impl ControlParams {
+    /// All checks, including that joint names match the model and every joint has a reference.
+    pub fn validate(&self, model: &Model) -> Result<(), ParamError> {
+        self.validate_at("control")?;
+        let names = model.joint_names();
+        for name in self.joint_design.keys() {
+            if !names.contains(name) {
+                return Err(ParamError::new(
+                    format!("control.joint_design.{name}"),
+                    "is not a joint of the model",
+                ));
+            }
+        }
+        for name in self.reference.keys() {
+            if !names.contains(name) {
+                return Err(ParamError::new(
+                    format!("control.reference.{name}"),
+                    "is not a joint of the model",
+                ));
+            }
+        }
+        if let Some(missing) = names.iter().find(|n| !self.reference.contains_key(*n)) {
+            return Err(ParamError::new(
+                format!("control.reference.{missing}"),
+                "missing: every joint needs a reference",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The design of a joint (override or default).
+    pub fn design_of(&self, joint: &str) -> &JointDesign {
+        self.joint_design.get(joint).unwrap_or(&self.design)
+    }
+}
+
+/// Why a measurement was refused; the controller's state is untouched.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    #[error("expected {expected} joint positions, got {got}")]
+    Length { expected: usize, got: usize },
+    #[error("position of joint '{joint}' is not finite ({value})")]
+    NonFinite { joint: String, value: f64 },
+    #[error("time stamp {0} is not finite")]
+    Time(f64),
+    #[error("expected {expected} joint velocities, got {got}")]
+    VelocityLength { expected: usize, got: usize },
+    #[error("velocity of joint '{joint}' is not finite ({value})")]
+    VelocityNonFinite { joint: String, value: f64 },
+}
+
+/// Everything one cycle produces, all joints in model order, per arm for wrenches.
+#[derive(Clone, Debug, Default)]
+pub struct ControlOutput {
+    /// Time of the measurement (s, the caller's clock).
+    pub t: f64,
+    /// Joint torques to apply (N·m or N), clamped at the URDF effort limits.
+    pub effort: Vec<f64>,
+    pub q_des: Vec<f64>,
+    pub qd_des: Vec<f64>,
+    pub q_hat: Vec<f64>,
+    pub qd_hat: Vec<f64>,
+    /// Perturbation estimate ψ̂ per joint (rad/s²).
+    pub psi_hat: Vec<f64>,
+    /// Estimated external joint torque τ̂_ext.
+    pub tau_ext: Vec<f64>,
+    /// Estimated wrench of the environment on each end effector, in the end-effector frame.
+    pub wrench: Vec<Wrench<LinkFrame>>,
+    /// False while the observers converge after a (re)start.
+    pub estimate_valid: bool,
+    /// True on the cycle that (re)initialised the observers.
+    pub reinitialised: bool,
+}
+
+struct ArmState {
+    offset: usize,
+    data: ChainData,
+    /// The paper's constant inertia A (only used with `paper` decoupling).
+    a_nominal: DMatrix<f64>,
+    inertia: DMatrix<f64>,
+    bias: DVector<f64>,
+    scratch: DMatrix<f64>,
+    estimator: Box<dyn TorqueEstimator>,
+    wrench: wrench::WrenchSolver,
+}
+
+/// The SMCSPO controller of all arms.
+pub struct Controller {
+    model: Model,
+    params: ControlParams,
+    gains: Vec<Gains>,
+    refs: Vec<JointReference>,
+    obs: Vec<SpoState>,
+    /// The previous measurement, for the observer's first-order hold.
+    q_prev: Vec<f64>,
+    u_bar: Vec<f64>,
+    limits: Vec<f64>,
+    arms: Vec<ArmState>,
+    t_prev: Option<f64>,
+    /// The input went stale ([`Controller::restart_observers`]): decide at the next
+    /// measurement whether the plant ran on in the meantime.
+    resume_pending: bool,
+    /// The command held while the input was stale ([`Controller::safe_effort`]), and whether
+    /// it was held since the last control cycle; on a restart, the command to ramp from.
+    held: Vec<f64>,
+    holding: bool,
+    /// Stamp of the first cycle after a restart of running observers (a silence the plant ran
+    /// through, a gap), while the ramp from `held` lasts.
+    ramp_from_t: Option<f64>,
+    t_origin: f64,
+    t_valid_from: f64,
+    max_substep: f64,
+    faults: u64,
+    out: ControlOutput,
+}
+
+impl Controller {
+    pub fn new(model: Model, params: ControlParams) -> Result<Controller, ParamError> {
+        params.validate(&model)?;
+        if let Some(c) = model.chains.iter().find(|c| c.nv() > MAX_JOINTS_PER_ARM) {
+            return Err(ParamError::new(
+                format!("model.arms.{}", c.name),
+                format!(
+                    "has {} joints; at most {MAX_JOINTS_PER_ARM} are supported",
+                    c.nv()
+                ),
+            ));
+        }
+        let names = model.joint_names();
+        let n = names.len();
+        let refs = names.iter().map(|j| params.reference[j].clone()).collect();
+        let mut arms = Vec::with_capacity(model.chains.len());
+        let mut offset = 0;
+        for chain in &model.chains {
+            let k = chain.nv();
+            let estimator: Box<dyn TorqueEstimator> = match params.estimator {
+                EstimatorKind::Spo => Box::new(SpoEstimator),
+                EstimatorKind::Momentum => {
+                    Box::new(MomentumObserver::new(chain, params.momentum_gain))
+                }
+            };
+            arms.push(ArmState {
+                offset,
+                data: ChainData::new(chain),
+                a_nominal: nominal_inertia(chain),
+                inertia: DMatrix::zeros(k, k),
+                bias: DVector::zeros(k),
+                scratch: DMatrix::zeros(k, k),
+                estimator,
+                wrench: wrench::WrenchSolver::new(k),
+            });
+            offset += k;
+        }
+        let limits = model
+            .chains
+            .iter()
+            .flat_map(|c| c.joints.iter().map(|j| j.limits.effort))
+            .collect();
+        let mut c = Controller {
+            gains: Vec::new(),
+            refs,
+            obs: vec![SpoState::default(); n],
+            q_prev: vec![0.0; n],
+            u_bar: vec![0.0; n],
+            limits,
+            arms,
+            t_prev: None,
+            resume_pending: false,
+            held: vec![0.0; n],
+            holding: false,
+            ramp_from_t: None,
+            t_origin: 0.0,
+            t_valid_from: 0.0,
+            max_substep: 1.0,
+            faults: 0,
+            out: ControlOutput {
+                effort: vec![0.0; n],
+                q_des: vec![0.0; n],
+                qd_des: vec![0.0; n],
+                q_hat: vec![0.0; n],
+                qd_hat: vec![0.0; n],
+                psi_hat: vec![0.0; n],
+                tau_ext: vec![0.0; n],
+                wrench: vec![Wrench::ZERO; model.chains.len()],
+                ..Default::default()
+            },
+            model,
+            params,
+        };
+        c.apply_design();
+        Ok(c)
+    }
+
+    /// Re-derive every gain from the design (eq 27); keeps the observer states.
+    fn apply_design(&mut self) {
+        let names = self.model.joint_names();
+        self.gains = names
+            .iter()
+            .map(|j| Gains::from_design(self.params.design_of(j)))
+            .collect();
+        let fastest = self
+            .gains
+            .iter()
+            .map(|g| g.observer_polynomial()[0])
+            .fold(1.0, f64::max);
+        // RK4 is accurate well inside |h λ| ≈ 1 for the fastest observer mode.
+        self.max_substep = 0.5 / fastest;
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn params(&self) -> &ControlParams {
+        &self.params
+    }
+
+    pub fn gains(&self) -> &[Gains] {
+        &self.gains
+    }
+
+    /// How many times a diverged observer was restarted.
+    pub fn faults(&self) -> u64 {
+        self.faults
+    }
+
+    pub fn output(&self) -> &ControlOutput {
+        &self.out
+    }
+
+    /// Replace the design of one joint (or of all, with `joint = None`) while running: the
+    /// gains are re-derived by the design rule, the observer states are kept.
+    pub fn set_design(
+        &mut self,
+        joint: Option<&str>,
+        design: JointDesign,
+    ) -> Result<(), ParamError> {
+        let mut p = self.params.clone();
+        match joint {
+            None => {
+                p.design = design;
+                p.joint_design.clear();
+            }
+            Some(j) => {
+                p.joint_design.insert(j.to_string(), design);
+            }
+        }
+        p.validate(&self.model)?;
+        self.params = p;
+        self.apply_design();
+        Ok(())
+    }
+
+    /// Switch estimator while running; the new one starts from the current estimate.
+    pub fn set_estimator(&mut self, kind: EstimatorKind) {
+        if kind == self.params.estimator {
+            return;
+        }
+        self.params.estimator = kind;
+        for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+            arm.estimator = match kind {
+                EstimatorKind::Spo => Box::new(SpoEstimator),
+                EstimatorKind::Momentum => {
+                    Box::new(MomentumObserver::new(chain, self.params.momentum_gain))
+                }
+            };
+            let start = &self.out.tau_ext[arm.offset..arm.offset + chain.nv()];
+            arm.estimator.reset(Some(start));
+        }
+    }
+
+    /// Forget the past: the next measurement re-initialises everything, the reference restarts.
+    pub fn reset(&mut self) {
+        self.t_prev = None;
+        self.resume_pending = false;
+        self.holding = false;
+        self.ramp_from_t = None;
+        self.u_bar.fill(0.0);
+        for o in &mut self.obs {
+            *o = SpoState::default();
+        }
+        for a in &mut self.arms {
+            a.estimator.reset(None);
+        }
+        self.out.tau_ext.fill(0.0);
+        self.out.psi_hat.fill(0.0);
+    }
+
+    /// The input went stale; what happens at the next measurement depends on its stamp:
+    ///
+    /// - within `max_dt_s` of the last one, the source paused (a paused simulator, a blocked
+    ///   driver): the plant did not move on and never applied the safe command, so the
+    ///   observers go on as if there had been no silence, the same commands as without it;
+    /// - later, the plant ran on the safe command: the observers restart from the measurement
+    ///   (position, and the measured velocity when given) with ψ̂ kept, and the command ramps
+    ///   from the held one over `resume_ramp_s`, the observer fed the torque actually applied.
+    ///
+    /// Either way the estimate is marked invalid for `warmup_s`. The reference clock is kept.
+    pub fn restart_observers(&mut self) {
+        if self.t_prev.is_some() {
+            self.resume_pending = true;
+        }
+    }
+
+    /// The command to hold while no valid measurement arrives: zero, or the model's gravity
+    /// torque at the last measured position (clamped at the limits), in model order. The last
+    /// control command stays in [`Controller::output`].
+    pub fn safe_effort(&mut self, gravity: bool) -> &[f64] {
+        let held = &mut self.held;
+        held.fill(0.0);
+        if gravity && self.t_prev.is_some() {
+            for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+                let o = arm.offset;
+                let k = chain.nv();
+                let g = model::gravity(chain, &mut arm.data, &self.q_prev[o..o + k]);
+                for i in 0..k {
+                    let lim = self.limits[o + i];
+                    held[o + i] = if g[i].is_finite() {
+                        g[i].clamp(-lim, lim)
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+        self.holding = true;
+        self.out.estimate_valid = false;
+        &self.held
+    }
+
+    /// Time of the last accepted measurement.
+    pub fn last_time(&self) -> Option<f64> {
+        self.t_prev
+    }
+
+    /// Time on the reference clock for a measurement at `t`.
+    pub fn reference_time(&self, t: f64) -> f64 {
+        t - self.t_origin
+    }
+
+    /// The desired state of every joint at reference time `tr`.
+    pub fn desired(&self, tr: f64, out: &mut [Desired]) {
+        for (o, r) in out.iter_mut().zip(&self.refs) {
+            *o = r.eval(tr);
+        }
+    }
+
+    /// One control cycle for the measured positions `q` (model joint order) at time `t`.
+    pub fn update(&mut self, t: f64, q: &[f64]) -> Result<&ControlOutput, ControlError> {
+        self.update_measured(t, q, None)
+    }
+
+    /// [`Controller::update`] with the measured joint velocities, when the source gives them:
+    /// they only seed θ̂2 when the observers (re)start (the observer's own θ̂2 is better
+    /// filtered), so that an arm already moving is not lost while θ̂2 converges.
+    pub fn update_measured(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: Option<&[f64]>,
+    ) -> Result<&ControlOutput, ControlError> {
+        let n = self.obs.len();
+        if q.len() != n {
+            return Err(ControlError::Length {
+                expected: n,
+                got: q.len(),
+            });
+        }
+        if !t.is_finite() {
+            return Err(ControlError::Time(t));
+        }
+        if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+            return Err(ControlError::NonFinite {
+                joint: self.joint_name(i),
+                value: q[i],
+            });
+        }
+        if let Some(v) = qd {
+            if v.len() != n {
+                return Err(ControlError::VelocityLength {
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(ControlError::VelocityNonFinite {
+                    joint: self.joint_name(i),
+                    value: v[i],
+                });
+            }
+        }
+        let dt = self.t_prev.map_or(f64::NAN, |tp| t - tp);
+        let reinit = !(dt > 0.0 && dt <= self.params.max_dt_s);
+        let resumed = std::mem::take(&mut self.resume_pending);
+        if resumed {
+            self.t_valid_from = t + self.params.warmup_s;
+        }
+        if reinit {
+            if self.t_prev.is_none() {
+                self.t_origin = t;
+            }
+            for (j, ((o, g), &qj)) in self.obs.iter_mut().zip(&self.gains).zip(q).enumerate() {
+                let psi0 = o.psi(g);
+                let psi0 = if psi0.is_finite() { psi0 } else { 0.0 };
+                *o = SpoState::moving(qj, qd.map_or(0.0, |v| v[j]), psi0, g);
+            }
+            self.t_valid_from = t + self.params.warmup_s;
+            // A restart of running observers: the plant ran on through the gap on the held
+            // safe command, or on the last control command; start from that one.
+            let running = self.t_prev.is_some();
+            if running && !self.holding {
+                self.held.copy_from_slice(&self.out.effort);
+            }
+            self.ramp_from_t = (running && self.params.resume_ramp_s > 0.0).then_some(t);
+        } else {
+            spo::advance_all(
+                &mut self.obs,
+                &self.q_prev,
+                q,
+                &self.u_bar,
+                &self.gains,
+                dt,
+                self.max_substep,
+            );
+            // A diverged observer (gains far from the design rule, a wild input) starts over
+            // from the measurement rather than ever putting a NaN on the output.
+            if self.obs.iter().any(|o| !o.is_sane()) {
+                for ((o, g), &qj) in self.obs.iter_mut().zip(&self.gains).zip(q) {
+                    *o = SpoState::at(qj, 0.0, g);
+                }
+                self.t_valid_from = t + self.params.warmup_s;
+                self.faults += 1;
+            }
+        }
+        self.t_prev = Some(t);
+        self.q_prev.copy_from_slice(q);
+        self.holding = false;
+        let tr = t - self.t_origin;
+        let est_dt = if reinit { 0.0 } else { dt };
+        // Weight of the control law against the held command, 1 outside a resume ramp.
+        let ramp = match self.ramp_from_t {
+            Some(t0) if t - t0 < self.params.resume_ramp_s => (t - t0) / self.params.resume_ramp_s,
+            _ => {
+                self.ramp_from_t = None;
+                1.0
+            }
+        };
+
+        let out = &mut self.out;
+        out.t = t;
+        out.reinitialised = reinit;
+        for (a, (arm, chain)) in self.arms.iter_mut().zip(&self.model.chains).enumerate() {
+            let k = chain.nv();
+            let o = arm.offset;
+            let mut alpha_u = [0.0; MAX_JOINTS_PER_ARM];
+            for (i, au) in alpha_u.iter_mut().enumerate().take(k) {
+                let j = o + i;
+                let g = &self.gains[j];
+                let x = &self.obs[j];
+                let d = self.refs[j].eval(tr);
+                self.u_bar[j] = spo::control_law(x, q[j], &d, g);
+                *au = g.alpha3 * self.u_bar[j];
+                out.q_des[j] = d.q;
+                out.qd_des[j] = d.qd;
+                out.q_hat[j] = x.x1;
+                out.qd_hat[j] = x.x2;
+                out.psi_hat[j] = x.psi(g);
+            }
+            let qh = &out.q_hat[o..o + k];
+            let vh = &out.qd_hat[o..o + k];
+            // One world-frame pass over one kinematics serves M, h and J.
+            model::forward_kinematics(chain, &mut arm.data, qh);
+            model::mass_bias_jacobian_after_fk(chain, &mut arm.data, vh);
+            match self.params.decoupling {
+                Decoupling::Model => {
+                    arm.inertia.copy_from(&arm.data.mass);
+                    arm.bias.copy_from(&arm.data.tau);
+                }
+                Decoupling::Paper => {
+                    arm.inertia.copy_from(&arm.a_nominal);
+                    arm.bias.fill(0.0);
+                }
+            }
+            // τ = B α3 ū + h, clamped at the effort limits (and, on a resume ramp, blended
+            // with the held command, both within the limits).
+            let mut clamped = false;
+            for i in 0..k {
+                let mut tau = arm.bias[i];
+                for (c, au) in alpha_u.iter().enumerate().take(k) {
+                    tau += arm.inertia[(i, c)] * au;
+                }
+                let lim = self.limits[o + i];
+                let mut tau_c = if tau.is_finite() {
+                    tau.clamp(-lim, lim)
+                } else {
+                    0.0
+                };
+                if ramp < 1.0 {
+                    let h = self.held[o + i];
+                    tau_c = h + ramp * (tau_c - h);
+                }
+                clamped |= tau_c != tau;
+                out.effort[o + i] = tau_c;
+            }
+            if clamped {
+                // The observer must see the torque actually applied: α3 ū = B⁻¹ (τ − h).
+                let mut rhs = [0.0; MAX_JOINTS_PER_ARM];
+                for (i, r) in rhs.iter_mut().enumerate().take(k) {
+                    *r = out.effort[o + i] - arm.bias[i];
+                }
+                arm.scratch.copy_from(&arm.inertia);
+                if linalg::spd_solve(&mut arm.scratch, &mut rhs[..k]) {
+                    for (i, r) in rhs.iter().enumerate().take(k) {
+                        self.u_bar[o + i] = r / self.gains[o + i].alpha3;
+                    }
+                }
+            }
+            let input = EstimatorInput {
+                chain,
+                dt: est_dt,
+                q: qh,
+                qd: vh,
+                tau_command: &out.effort[o..o + k],
+                psi: &out.psi_hat[o..o + k],
+                inertia: &arm.inertia,
+                bias: &arm.bias,
+            };
+            arm.estimator.update(&input, &mut out.tau_ext[o..o + k]);
+            if out.tau_ext[o..o + k].iter().any(|x| !x.is_finite()) {
+                out.tau_ext[o..o + k].fill(0.0);
+                arm.estimator.reset(None);
+                self.t_valid_from = t + self.params.warmup_s;
+            }
+            let rot = arm.data.o_m_tip.rot;
+            out.wrench[a] = arm.wrench.solve(
+                &arm.data.jac,
+                &rot,
+                &out.tau_ext[o..o + k],
+                self.params.wrench_damping,
+            );
+        }
+        out.estimate_valid = t >= self.t_valid_from;
+        Ok(&self.out)
+    }
+
+    fn joint_name(&self, i: usize) -> String {
+        self.model
+            .chains
+            .iter()
+            .flat_map(|c| c.joints.iter())
+            .nth(i)
+            .map_or_else(|| format!("#{i}"), |j| j.name.clone())
+    }
+}
+
+/// The configuration-independent part of M (the paper's A, eqs 5–7): the mean of M over the
+/// revolute joints after the first, on a uniform 4-point grid per joint, which is exact for
+/// the products of cosines of joint-angle sums that M of a revolute chain contains. Prismatic
+/// joints are held at 0. The first joint never enters M of a serial chain.
+pub fn nominal_inertia(chain: &model::Chain) -> DMatrix<f64> {
+    let n = chain.nv();
+    let revolute: Vec<usize> = (1..n)
+        .filter(|&i| chain.joints[i].kind == model::JointKind::Revolute)
+        .take(8)
+        .collect();
+    let mut data = ChainData::new(chain);
+    let mut sum = DMatrix::zeros(n, n);
+    let points = 4usize.pow(revolute.len() as u32);
+    let mut q = vec![0.0; n];
+    for idx in 0..points {
+        let mut rest = idx;
+        for &j in &revolute {
+            q[j] = (rest % 4) as f64 * std::f64::consts::FRAC_PI_2;
+            rest /= 4;
+        }
+        sum += model::crba(chain, &mut data, &q);
+    }
+    sum / points as f64
+}

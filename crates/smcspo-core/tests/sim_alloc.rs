@@ -1,0 +1,80 @@
+//! `World::step` and `World::set_command` allocate nothing (a counting global allocator, per
+//! thread so that parallel tests do not disturb each other).
+
+use smcspo_core::model;
+use smcspo_core::sim::{Case, Integrator, SimParams, Start, World, HOME};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+#[test]
+fn stepping_allocates_nothing() {
+    let path = smcspo_core::data::source_dir().join("urdf/dual_arm.urdf");
+    let m = model::load_file(
+        &path,
+        &[("left", "left_ee"), ("right", "right_ee")],
+        model::GRAVITY,
+    )
+    .unwrap();
+    for (case, integrator) in [
+        (Case::II, Integrator::Rk4),
+        (Case::III, Integrator::Rk4),
+        (Case::III, Integrator::SemiImplicit),
+    ] {
+        let mut p = SimParams::for_case(case);
+        p.integrator = integrator;
+        if case == Case::II {
+            p.external[0].start = Start::Time { time_s: 0.0 };
+        }
+        let mut w = World::new(m.clone(), p).unwrap();
+        // Overlapping pads so that the contact path runs too.
+        let r = 42f64.to_radians();
+        let arm = [HOME[0] + r, HOME[1] - r, HOME[2]];
+        let q = [arm, arm].concat();
+        w.set_state(&q, &[0.0; 6]).unwrap();
+        let mut tau = [0.0; 6];
+        let before = allocations();
+        for k in 0..3000 {
+            tau[0] = 0.2 * (k as f64 * 0.01).sin();
+            w.set_command(&tau).unwrap();
+            w.step().unwrap();
+            let _ = (w.truth(), w.measured_positions(), w.time());
+        }
+        assert_eq!(
+            allocations() - before,
+            0,
+            "{case:?} {integrator:?} allocated"
+        );
+    }
+    // The counter does count.
+    let before = allocations();
+    let v: Vec<u8> = Vec::with_capacity(16);
+    assert_eq!(allocations() - before, 1);
+    drop(v);
+}

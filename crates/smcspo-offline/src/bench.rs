@@ -1,0 +1,140 @@
+//! `smcspo bench`: wall-clock benchmarks on one core (best of several repeats, so that a
+//! momentary disturbance of the machine does not count). criterion benches in `benches/` give
+//! the same figures with statistics.
+
+use serde::Serialize;
+use smcspo_core::control::Controller;
+use smcspo_core::model::{self, ChainData};
+use smcspo_core::params::Case;
+use smcspo_core::scenario;
+use smcspo_core::sim::{Integrator, World};
+use std::hint::black_box;
+use std::time::Instant;
+
+#[derive(Serialize, Debug)]
+pub struct BenchResult {
+    pub aba_ns: f64,
+    pub rnea_ns: f64,
+    pub crba_ns: f64,
+    pub jacobian_ns: f64,
+    pub sim_rk4_steps_per_s: f64,
+    pub sim_semi_implicit_steps_per_s: f64,
+    pub control_update_ns: f64,
+    pub control_update_momentum_ns: f64,
+    pub cpu: String,
+    pub profile: &'static str,
+}
+
+/// Best time per call (ns) of `f` over `repeats` batches of `n` calls.
+fn best_ns(n: usize, repeats: usize, mut f: impl FnMut(usize)) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..repeats {
+        let t = Instant::now();
+        for i in 0..n {
+            f(i);
+        }
+        best = best.min(t.elapsed().as_nanos() as f64 / n as f64);
+    }
+    best
+}
+
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+pub fn run_all() -> Result<BenchResult, String> {
+    let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None)?;
+    let chain = &setup.model.chains[0];
+    let mut d = ChainData::new(chain);
+    let qs: Vec<[f64; 3]> = (0..64)
+        .map(|i| {
+            let x = i as f64 * 0.37;
+            [x.sin(), (1.3 * x).cos(), (0.7 * x).sin() * 2.0]
+        })
+        .collect();
+    let v = [0.3, -0.2, 0.5];
+    let tau = [0.1, 0.2, -0.1];
+    let n = 200_000;
+    let aba_ns = best_ns(n, 5, |i| {
+        black_box(model::aba(chain, &mut d, &qs[i % 64], &v, &tau, None));
+    });
+    let rnea_ns = best_ns(n, 5, |i| {
+        black_box(model::rnea(chain, &mut d, &qs[i % 64], &v, &tau, None));
+    });
+    let crba_ns = best_ns(n, 5, |i| {
+        black_box(model::crba(chain, &mut d, &qs[i % 64]));
+    });
+    let jacobian_ns = best_ns(n, 5, |i| {
+        black_box(model::jacobian(chain, &mut d, &qs[i % 64]));
+    });
+
+    let steps_per_s = |integrator: Integrator| -> Result<f64, String> {
+        let mut sim = setup.sim.clone();
+        sim.integrator = integrator;
+        let mut w = World::new(setup.model.clone(), sim).map_err(|e| e.to_string())?;
+        // Hold the arms against gravity so the run stays in a realistic state.
+        let mut g = Vec::new();
+        for c in &setup.model.chains {
+            let mut cd = ChainData::new(c);
+            let o = g.len();
+            g.extend(model::gravity(c, &mut cd, &w.positions()[o..o + c.nv()]).iter());
+        }
+        w.set_command(&g).map_err(|e| e.to_string())?;
+        let ns = best_ns(100_000, 5, |_| {
+            let _ = black_box(w.step());
+        });
+        Ok(1e9 / ns)
+    };
+    let sim_rk4_steps_per_s = steps_per_s(Integrator::Rk4)?;
+    let sim_semi_implicit_steps_per_s = steps_per_s(Integrator::SemiImplicit)?;
+
+    // Measurements of a real run, replayed into the controller.
+    let (mut world, _) = smcspo_core::closed_loop::build(&setup, &Default::default())?;
+    let mut meas = Vec::new();
+    let mut ctl =
+        Controller::new(setup.model.clone(), setup.control.clone()).map_err(|e| e.to_string())?;
+    for _ in 0..10_000 {
+        let q = world.measured_positions().to_vec();
+        let out = ctl.update(world.time(), &q).map_err(|e| e.to_string())?;
+        world.set_command(&out.effort).map_err(|e| e.to_string())?;
+        meas.push((world.time(), q));
+        world.step().map_err(|e| e.to_string())?;
+    }
+    let time_updates = |ctl: &mut Controller| {
+        best_ns(meas.len(), 5, |i| {
+            // The replay restarts at i = 0; a backwards stamp re-initialises, which is rare.
+            let (t, q) = &meas[i];
+            let _ = black_box(ctl.update(*t, q));
+        })
+    };
+    let control_update_ns = time_updates(&mut ctl);
+    let mut mom = setup.control.clone();
+    mom.estimator = smcspo_core::control::estimator::EstimatorKind::Momentum;
+    let mut ctl_m = Controller::new(setup.model.clone(), mom).map_err(|e| e.to_string())?;
+    let control_update_momentum_ns = time_updates(&mut ctl_m);
+
+    Ok(BenchResult {
+        aba_ns,
+        rnea_ns,
+        crba_ns,
+        jacobian_ns,
+        sim_rk4_steps_per_s,
+        sim_semi_implicit_steps_per_s,
+        control_update_ns,
+        control_update_momentum_ns,
+        cpu: cpu_name(),
+        profile: if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+    })
+}

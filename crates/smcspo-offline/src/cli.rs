@@ -1,0 +1,348 @@
+//! The offline tool `smcspo`: model inspection, the paper's four cases, the metrics table and
+//! benchmarks, all in one process over the same `control` and `sim` code as the nodes.
+
+use super::bench;
+use super::report::{self, Metrics};
+use clap::{Parser, Subcommand, ValueEnum};
+use serde::Serialize;
+use smcspo_core::closed_loop::{self, LoopOptions};
+use smcspo_core::control::{estimator::EstimatorKind, Decoupling};
+use smcspo_core::model::{self, ChainData};
+use smcspo_core::params::Case;
+use smcspo_core::scenario;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "smcspo",
+    version,
+    about = "SMCSPO sensorless reaction-force estimation: offline tool"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
+/// The paper's case names, Roman numerals as written there.
+#[allow(clippy::upper_case_acronyms)]
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum CaseArg {
+    #[value(name = "I")]
+    I,
+    #[value(name = "II")]
+    II,
+    #[value(name = "III")]
+    III,
+    #[value(name = "IV")]
+    IV,
+}
+
+impl From<CaseArg> for Case {
+    fn from(c: CaseArg) -> Case {
+        match c {
+            CaseArg::I => Case::I,
+            CaseArg::II => Case::II,
+            CaseArg::III => Case::III,
+            CaseArg::IV => Case::IV,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum EstimatorArg {
+    Spo,
+    Momentum,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DecouplingArg {
+    Model,
+    Paper,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Inspect a URDF: mass matrix, gravity, bias, Jacobian and end-effector position per arm.
+    Model {
+        #[arg(long)]
+        urdf: PathBuf,
+        /// Joint positions, comma-separated, all joints, arm after arm (rad; default zeros).
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        /// Joint velocities, comma-separated (rad/s; default zeros).
+        #[arg(long, allow_hyphen_values = true)]
+        v: Option<String>,
+        /// Arms as NAME:TIP_LINK pairs, comma-separated.
+        #[arg(long, default_value = "left:left_ee,right:right_ee")]
+        arms: String,
+        /// Print one JSON object (the only output format).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run one of the paper's cases in closed loop and write CSV, plots and metrics.
+    Scenario {
+        #[arg(value_enum)]
+        case: CaseArg,
+        /// A YAML file with any of the sections sim:, control:, scenario: replacing the defaults.
+        #[arg(long)]
+        params: Option<PathBuf>,
+        #[arg(long, value_enum)]
+        estimator: Option<EstimatorArg>,
+        #[arg(long, value_enum)]
+        decoupling: Option<DecouplingArg>,
+        #[arg(long, value_enum)]
+        noise: Option<OnOff>,
+        /// Output directory (default out/<case>_<estimator>_<decoupling>_noise-<on|off>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print only the metrics JSON line.
+        #[arg(long)]
+        json: bool,
+        /// Metrics settle window t0 (s).
+        #[arg(long, default_value_t = 1.0)]
+        settle: f64,
+    },
+    /// Run every case × estimator × decoupling × noise and write the Markdown metrics table.
+    Table {
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        params: Option<PathBuf>,
+    },
+    /// Benchmarks of the dynamics, the simulator step and the control cycle.
+    Bench {
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Entry point of the `smcspo` binary; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("smcspo: {e}");
+            2
+        }
+    }
+}
+
+fn run(cmd: Command) -> Result<(), String> {
+    match cmd {
+        Command::Model {
+            urdf,
+            q,
+            v,
+            arms,
+            json: _,
+        } => {
+            let out = model_json(&urdf, &arms, q.as_deref(), v.as_deref())?;
+            println!("{out}");
+            Ok(())
+        }
+        Command::Scenario {
+            case,
+            params,
+            estimator,
+            decoupling,
+            noise,
+            out,
+            json,
+            settle,
+        } => {
+            let case: Case = case.into();
+            let opts = options(estimator, decoupling, noise, settle);
+            let setup = scenario::setup(case, &scenario::default_urdf(), params.as_deref())?;
+            let run = closed_loop::run(&setup, &opts)?;
+            let dir = out.unwrap_or_else(|| {
+                PathBuf::from(format!(
+                    "out/{}_{}_{}_noise-{}",
+                    case,
+                    run.meta.estimator,
+                    run.meta.decoupling,
+                    if run.meta.noise { "on" } else { "off" }
+                ))
+            });
+            let rep = report::write_run_report(&run, &dir).map_err(|e| e.to_string())?;
+            if !json {
+                eprintln!("wrote {}", rep.csv.display());
+                for p in &rep.plots {
+                    eprintln!("wrote {}", p.display());
+                }
+            }
+            println!(
+                "{}",
+                serde_json::to_string(&rep.metrics).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Command::Table { out, params } => {
+            let rows = table_runs(params.as_deref())?;
+            let md = report::markdown_table(&rows);
+            match out {
+                Some(p) => {
+                    std::fs::write(&p, &md).map_err(|e| format!("{}: {e}", p.display()))?;
+                    eprintln!("wrote {}", p.display());
+                }
+                None => print!("{md}"),
+            }
+            Ok(())
+        }
+        Command::Bench { json } => {
+            let b = bench::run_all()?;
+            if json {
+                println!("{}", serde_json::to_string(&b).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&b).map_err(|e| e.to_string())?
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn options(
+    estimator: Option<EstimatorArg>,
+    decoupling: Option<DecouplingArg>,
+    noise: Option<OnOff>,
+    settle: f64,
+) -> LoopOptions {
+    LoopOptions {
+        estimator: estimator.map(|e| match e {
+            EstimatorArg::Spo => EstimatorKind::Spo,
+            EstimatorArg::Momentum => EstimatorKind::Momentum,
+        }),
+        decoupling: decoupling.map(|d| match d {
+            DecouplingArg::Model => Decoupling::Model,
+            DecouplingArg::Paper => Decoupling::Paper,
+        }),
+        noise: noise.map(|n| matches!(n, OnOff::On)),
+        settle_s: Some(settle),
+        ..Default::default()
+    }
+}
+
+/// All 32 runs of the table, in a fixed order.
+pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
+    let urdf = scenario::default_urdf();
+    let mut rows = Vec::new();
+    for case in Case::ALL {
+        let setup = scenario::setup(case, &urdf, params)?;
+        for estimator in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+            for decoupling in [Decoupling::Model, Decoupling::Paper] {
+                for noise in [false, true] {
+                    let opts = LoopOptions {
+                        estimator: Some(estimator),
+                        decoupling: Some(decoupling),
+                        noise: Some(noise),
+                        ..Default::default()
+                    };
+                    let run = closed_loop::run(&setup, &opts)?;
+                    rows.push(report::compute_metrics(&run).map_err(|e| e.to_string())?);
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+#[derive(Serialize)]
+struct ModelJson {
+    arms: Vec<ArmJson>,
+}
+
+#[derive(Serialize)]
+struct ArmJson {
+    name: String,
+    joints: Vec<String>,
+    mass_matrix: Vec<Vec<f64>>,
+    gravity: Vec<f64>,
+    bias: Vec<f64>,
+    jacobian: Vec<Vec<f64>>,
+    ee_position: [f64; 3],
+}
+
+fn parse_vector(what: &str, s: Option<&str>, n: usize) -> Result<Vec<f64>, String> {
+    let Some(s) = s else {
+        return Ok(vec![0.0; n]);
+    };
+    let v: Vec<f64> = s
+        .split(',')
+        .enumerate()
+        .map(|(i, x)| {
+            let x = x.trim();
+            x.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("--{what}: value {} ('{x}') is not a finite number", i + 1))
+        })
+        .collect::<Result<_, _>>()?;
+    if v.len() != n {
+        return Err(format!(
+            "--{what}: expected {n} comma-separated values (all joints, arm after arm), got {}",
+            v.len()
+        ));
+    }
+    Ok(v)
+}
+
+/// The JSON of `smcspo model`.
+pub fn model_json(
+    urdf: &Path,
+    arms: &str,
+    q: Option<&str>,
+    v: Option<&str>,
+) -> Result<String, String> {
+    let pairs: Vec<(String, String)> = arms
+        .split(',')
+        .map(|p| {
+            p.split_once(':')
+                .map(|(a, b)| (a.trim().to_string(), b.trim().to_string()))
+                .ok_or_else(|| format!("--arms: '{p}' is not NAME:TIP_LINK"))
+        })
+        .collect::<Result<_, _>>()?;
+    let spec: Vec<(&str, &str)> = pairs
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let m = model::load_file(urdf, &spec, model::GRAVITY).map_err(|e| e.to_string())?;
+    let n = m.nv();
+    let q = parse_vector("q", q, n)?;
+    let v = parse_vector("v", v, n)?;
+    let mut arms = Vec::new();
+    let mut o = 0;
+    for chain in &m.chains {
+        let k = chain.nv();
+        let (qa, va) = (&q[o..o + k], &v[o..o + k]);
+        let mut d = ChainData::new(chain);
+        let mm = model::crba(chain, &mut d, qa).clone();
+        let g = model::gravity(chain, &mut d, qa).clone();
+        let h = model::bias(chain, &mut d, qa, va).clone();
+        let j = model::jacobian(chain, &mut d, qa).clone();
+        let p = d.o_m_tip.trans;
+        arms.push(ArmJson {
+            name: chain.name.clone(),
+            joints: chain.joint_names().map(str::to_string).collect(),
+            mass_matrix: (0..k)
+                .map(|r| (0..k).map(|c| mm[(r, c)]).collect())
+                .collect(),
+            gravity: g.iter().copied().collect(),
+            bias: h.iter().copied().collect(),
+            jacobian: (0..6)
+                .map(|r| (0..k).map(|c| j[(r, c)]).collect())
+                .collect(),
+            ee_position: [p.x, p.y, p.z],
+        });
+        o += k;
+    }
+    serde_json::to_string(&ModelJson { arms }).map_err(|e| e.to_string())
+}

@@ -1,0 +1,145 @@
+//! Markdown comparison table of several runs' [`Metrics`].
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::error::ReportError;
+use smcspo_core::metrics::Metrics;
+
+/// Value shown for a metric that has no meaning (`None`).
+pub const NULL_CELL: &str = "—";
+
+/// Significant digits shown for metric values.
+const SIG: usize = 3;
+
+/// Formats `x` with [`SIG`] significant digits: fixed notation for `1e-3 <= |x| < 1e5`,
+/// exponent notation otherwise; `NaN`/`inf` as such.
+fn fmt_sig(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        let decimals = (SIG as i32 - 1 - e).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.*e}", SIG - 1)
+    }
+}
+
+fn cell(x: Option<f64>) -> String {
+    x.map_or_else(|| NULL_CELL.to_string(), fmt_sig)
+}
+
+/// Escapes a free-text cell.
+fn text(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// The Markdown table (one row per run, in the given order) followed by a legend defining the
+/// metrics.
+pub fn markdown_table(metrics: &[Metrics]) -> String {
+    let mut out = String::new();
+    out.push_str(
+        "| scenario | estimator | decoupling | noise | duration (s) | tracking RMS (rad) \
+         | tracking max (rad) | torque RMSE (N·m) | torque NRMSE | force RMSE (N) \
+         | force NRMSE | lag (s) | free peak (N·m) |\n",
+    );
+    out.push_str("|---|---|---|---|");
+    out.push_str(&"---:|".repeat(9));
+    out.push('\n');
+    for m in metrics {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            text(&m.scenario),
+            text(&m.estimator),
+            text(&m.decoupling),
+            if m.noise { "on" } else { "off" },
+            fmt_sig(m.duration_s),
+            fmt_sig(m.tracking_rms_rad),
+            fmt_sig(m.tracking_max_rad),
+            fmt_sig(m.torque_rmse_nm),
+            cell(m.torque_nrmse),
+            cell(m.wrench_rmse_n),
+            cell(m.wrench_nrmse),
+            cell(m.lag_s),
+            cell(m.free_peak_nm),
+        );
+    }
+    out.push_str(LEGEND);
+    out
+}
+
+/// Writes [`markdown_table`] to `path`.
+pub fn write_markdown_table(metrics: &[Metrics], path: &Path) -> Result<(), ReportError> {
+    std::fs::write(path, markdown_table(metrics)).map_err(|e| ReportError::io(path, e))
+}
+
+const LEGEND: &str = "
+All metrics over t ≥ t0 (the run's settling time, default 1 s). `—`: no meaning for the run
+(no external force, no arm, or no force-free interval).
+
+- **tracking RMS / max**: RMS and maximum over joints and time of |q_ref − q_true| (true,
+  noise-free position).
+- **torque RMSE**: RMS over joints and time of τ̂_ext − τ_ext; **torque NRMSE**: that divided by
+  the peak |τ_ext| of the run.
+- **force RMSE**: RMS over arms, time and the planar components (fx, fz) of the end-effector
+  force error; **force NRMSE**: that divided by the peak true force norm √(fx² + fz²).
+- **lag**: time shift in [0, 0.5] s minimising the RMS of τ̂_ext(t + lag) − τ_ext(t).
+- **free peak**: max |τ̂_ext| over joints while no external force acts (from t0 until the first
+  external force, or the whole run if there is none).
+";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metrics(noise: bool, force: bool) -> Metrics {
+        Metrics {
+            scenario: "case1|free".into(),
+            estimator: "smcspo".into(),
+            decoupling: "diagonal".into(),
+            noise,
+            duration_s: 20.0,
+            window_samples: 19_000,
+            tracking_rms_rad: 0.0123456,
+            tracking_max_rad: 0.05,
+            torque_rmse_nm: 2.5e-7,
+            torque_nrmse: force.then_some(0.1234),
+            wrench_rmse_n: Some(12345.6),
+            wrench_nrmse: force.then_some(0.5),
+            lag_s: force.then_some(0.012),
+            free_peak_nm: Some(f64::NAN),
+        }
+    }
+
+    #[test]
+    fn formats_rows_nulls_and_precision() {
+        let t = markdown_table(&[metrics(false, false), metrics(true, true)]);
+        let lines: Vec<&str> = t.lines().collect();
+        assert!(lines[0].starts_with("| scenario |"));
+        assert_eq!(lines[0].matches('|').count(), lines[1].matches('|').count());
+        assert_eq!(
+            lines[2],
+            "| case1\\|free | smcspo | diagonal | off | 20.0 | 0.0123 | 0.0500 | 2.50e-7 | — \
+             | 12346 | — | — | NaN |"
+        );
+        assert!(
+            lines[3].contains("| on |") && lines[3].contains("| 0.123 | 12346 | 0.500 | 0.0120 |")
+        );
+        assert!(t.contains("**lag**"));
+    }
+
+    #[test]
+    fn fmt_sig_cases() {
+        assert_eq!(fmt_sig(0.0), "0");
+        assert_eq!(fmt_sig(1.0), "1.00");
+        assert_eq!(fmt_sig(-0.035), "-0.0350");
+        assert_eq!(fmt_sig(99999.0), "99999");
+        assert_eq!(fmt_sig(0.000999), "9.99e-4");
+    }
+}

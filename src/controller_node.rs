@@ -1,0 +1,464 @@
+//! The controller node `smcspo_controller`: `joint_states` in → the supervised controller
+//! ([`Supervisor`]) → `joint_effort`, the reaction-force estimates and the desired state out.
+//! A thin adapter: it maps messages onto the model's joints and back, gives the supervisor the
+//! stamps and its own clock, and publishes what comes out; what a stamp means, when input is
+//! stale and what to command then are the core's ([`smcspo_core::supervise`]).
+
+use crate::messages::{effort_command, named_sample, wrench_stamped};
+use crate::robot_description::{self, RobotSource};
+use futures::StreamExt;
+use ros2_client::ParameterValue;
+use ros2_infra::args::RosArgs;
+use ros2_infra::logging::RateLimited;
+use ros2_infra::msgs::{
+    time_to_secs_f64, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse,
+    WrenchStamped,
+};
+use ros2_infra::node::RosNode;
+use ros2_infra::params::{value, ParamDef, ParamTable, ParamValues, Range};
+use ros2_infra::shutdown::shutdown_signal;
+use ros2_infra::{qos, warn_rate_limited};
+use smcspo_core::control::{
+    estimator::EstimatorKind, ControlParams, Controller, Decoupling, EPS0_RANGE, EPS_RANGE,
+    LAMBDA_D_RANGE,
+};
+use smcspo_core::joints::{joint_order, JointInput};
+use smcspo_core::params::{Case, ParamError};
+use smcspo_core::scenario;
+use smcspo_core::supervise::{
+    Answer, SafeCommand, Supervisor, SupervisorParams, STATE_TIMEOUT_RANGE,
+};
+use std::time::{Duration, Instant};
+
+pub const NODE_NAME: &str = "smcspo_controller";
+
+/// How often the node checks for stale input (and sends the safe command while stale).
+const TICK: Duration = Duration::from_millis(10);
+
+/// Everything the controller node is configured by: its parameters, typed.
+#[derive(Clone, Debug)]
+pub struct ControllerConfig {
+    pub robot: RobotSource,
+    /// The `control:` YAML the core parameters come from.
+    pub control_params_file: String,
+    /// Whose reference to follow (the paper's cases).
+    pub scenario: Case,
+    /// The core's parameters: the file's, with the ROS parameters bound to them applied.
+    pub control: ControlParams,
+    pub supervisor: SupervisorParams,
+    pub cpu_dma_latency_us: i64,
+}
+
+impl ControllerConfig {
+    /// The defaults: the package's robot, and the core parameters of `control_params_file`
+    /// (which therefore must be known first: it is read from the command line before the
+    /// node's parameters are declared).
+    pub fn defaults(control_params_file: String) -> Result<ControllerConfig, String> {
+        let control: ControlParams = smcspo_core::params::load_section(
+            std::path::Path::new(&control_params_file),
+            "control",
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(ControllerConfig {
+            robot: RobotSource::package_default(),
+            control_params_file,
+            scenario: Case::IV,
+            control,
+            supervisor: SupervisorParams::default(),
+            cpu_dma_latency_us: 0,
+        })
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        use smcspo_core::params::Validate;
+        self.control
+            .validate_at("control")
+            .map_err(|e: ParamError| e.to_string())?;
+        self.supervisor
+            .validate("")
+            .map_err(|e: ParamError| e.to_string())
+    }
+}
+
+const fn range((min, max): (f64, f64)) -> Option<Range> {
+    Some(Range::Double { min, max })
+}
+
+/// The controller's parameters. Rows marked `from_file` take their default from
+/// `control_params_file`; a ROS value given for them (`-p`, a params file) overrides the file's,
+/// and `ros2 param get` shows the value in use.
+pub static PARAMS: ParamTable<ControllerConfig> = ParamTable {
+    validate: ControllerConfig::validate,
+    rows: &[
+        ParamDef {
+            name: "robot_description_file",
+            description: "URDF file; empty: take /robot_description",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.robot.file.clone()),
+            set: |c, v| {
+                c.robot.file = value::string(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "arms",
+            description: "arms as NAME:TIP_LINK (NAME_arm/reaction_wrench in frame TIP_LINK)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::StringArray(c.robot.arms.clone()),
+            set: |c, v| {
+                c.robot.arms = value::strings(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "joints",
+            description: "order of joint_effort (empty: the model's joint order)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::StringArray(c.robot.joints.clone()),
+            set: |c, v| {
+                c.robot.joints = value::strings(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "control_params_file",
+            description: "YAML with the control: section (defaults of the rows marked so)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.control_params_file.clone()),
+            set: |c, v| {
+                c.control_params_file = value::string(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "scenario",
+            description: "paper case I..IV whose reference to follow",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.scenario.as_str().into()),
+            set: |c, v| {
+                c.scenario = value::string(v)?
+                    .parse()
+                    .map_err(|e: ParamError| e.reason)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "decoupling",
+            description: "model (τ = M α3 ū + h from the URDF) | paper (the paper's τ = A α3 ū)",
+            live: false,
+            range: None,
+            from_file: true,
+            get: |c| ParameterValue::String(c.control.decoupling.as_str().into()),
+            set: |c, v| {
+                c.control.decoupling = value::parsed::<Decoupling>(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "estimator",
+            description:
+                "spo (τ̂_ext = M ψ̂, the paper's) | momentum (generalized momentum observer)",
+            live: true,
+            range: None,
+            from_file: true,
+            get: |c| ParameterValue::String(c.control.estimator.as_str().into()),
+            set: |c, v| {
+                c.control.estimator = value::parsed::<EstimatorKind>(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "lambda_d",
+            description: "observer bandwidth λd (rad/s), all joints; the gains follow eq 27",
+            live: true,
+            range: range(LAMBDA_D_RANGE),
+            from_file: true,
+            get: |c| ParameterValue::Double(c.control.design.lambda_d),
+            set: |c, v| {
+                c.control.design.lambda_d = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "eps0",
+            description: "observer boundary layer ε0 (rad), all joints",
+            live: true,
+            range: range(EPS0_RANGE),
+            from_file: true,
+            get: |c| ParameterValue::Double(c.control.design.eps0),
+            set: |c, v| {
+                c.control.design.eps0 = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "eps",
+            description: "controller boundary layer ε (rad/s), all joints",
+            live: true,
+            range: range(EPS_RANGE),
+            from_file: true,
+            get: |c| ParameterValue::Double(c.control.design.eps),
+            set: |c, v| {
+                c.control.design.eps = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "state_timeout",
+            description: "no valid joint_states for this long (s, wall clock): the safe command",
+            live: false,
+            range: range(STATE_TIMEOUT_RANGE),
+            from_file: false,
+            get: |c| ParameterValue::Double(c.supervisor.state_timeout_s),
+            set: |c, v| {
+                c.supervisor.state_timeout_s = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "safe_command",
+            description: "while stale: gravity (compensation at the last position) | zero",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.supervisor.safe_command.as_str().into()),
+            set: |c, v| {
+                c.supervisor.safe_command = value::parsed::<SafeCommand>(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: ros2_infra::latency::PARAM,
+            description: ros2_infra::latency::DESCRIPTION,
+            live: false,
+            range: ros2_infra::latency::RANGE,
+            from_file: false,
+            get: |c| ParameterValue::Integer(c.cpu_dma_latency_us),
+            set: |c, v| {
+                c.cpu_dma_latency_us = value::i64(v)?;
+                Ok(())
+            },
+        },
+    ],
+};
+
+/// Run the node until SIGINT/SIGTERM. Errors name the parameter, file or topic.
+pub async fn run(args: RosArgs) -> Result<(), String> {
+    let fqn = args
+        .resolver(NODE_NAME, "/")
+        .map_err(|e| e.to_string())?
+        .fully_qualified_node_name();
+    let file = args
+        .string_override(&fqn, "control_params_file")?
+        .unwrap_or_else(|| scenario::default_control_params().display().to_string());
+    let defaults = ControllerConfig::defaults(file)?;
+    let (mut node, cfg) = RosNode::from_table(&args, NODE_NAME, "/", &PARAMS, defaults)?;
+    // Whatever `serve` returns, leave the graph in order: a participant dropped right after it
+    // was created (a bad URDF or `joints`) otherwise races its own discovery thread and prints
+    // middleware errors after ours.
+    let result = serve(&mut node, cfg).await;
+    node.shutdown();
+    result
+}
+
+/// The node's life once it exists: the model, the endpoints, the loop until SIGINT/SIGTERM.
+async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), String> {
+    let desc_sub = node
+        .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
+        .map_err(|e| e.to_string())?;
+    let model = robot_description::load_model(&cfg.robot, &desc_sub).await?;
+    drop(desc_sub);
+    let model_joints = model.joint_names();
+    let joints = match cfg.robot.joints.as_slice() {
+        [] => model_joints.clone(),
+        j => j.to_vec(),
+    };
+    let order =
+        joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
+    let scen = scenario::load_scenario(&scenario::scenario_file(cfg.scenario))
+        .map_err(|e| e.to_string())?;
+    let mut cp = cfg.control.clone();
+    if !scen.reference.is_empty() {
+        cp.reference = scen.reference;
+    }
+    let ctl = Controller::new(model.clone(), cp).map_err(|e| e.to_string())?;
+    let mut sup = Supervisor::new(ctl, cfg.supervisor);
+
+    let e = |e: ros2_infra::node::RosError| e.to_string();
+    let effort_pub = node
+        .create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER)
+        .map_err(e)?;
+    let mut wrench_pubs = Vec::new();
+    for c in &model.chains {
+        wrench_pubs.push(
+            node.create_publisher::<WrenchStamped>(
+                &format!("{}_arm/reaction_wrench", c.name),
+                qos::PUBLISHER,
+            )
+            .map_err(e)?,
+        );
+    }
+    let ext_pub = node
+        .create_publisher::<JointState>("external_torque", qos::PUBLISHER)
+        .map_err(e)?;
+    let des_pub = node
+        .create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER)
+        .map_err(e)?;
+    let est_pub = node
+        .create_publisher::<JointState>("~/estimated_joint_states", qos::PUBLISHER)
+        .map_err(e)?;
+    let js_sub = node
+        .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
+        .map_err(e)?;
+    let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    node.start_spinner().map_err(e)?;
+    // Held from here (start-up checks passed) until the node exits.
+    let _latency = ros2_infra::latency::hold(cfg.cpu_dma_latency_us);
+    log::info!(
+        "{} ready on domain {}: case {}, {} decoupling, {} estimator, joints [{}]",
+        node.names().fully_qualified_node_name(),
+        node.domain_id(),
+        cfg.scenario,
+        cfg.control.decoupling.as_str(),
+        cfg.control.estimator.as_str(),
+        joints.join(", ")
+    );
+
+    let live = node.live_params().clone();
+    let mut seen_gen = live.generation();
+    let mut input = JointInput::new(model_joints.clone());
+    let mut q = vec![0.0; model_joints.len()];
+    let mut qd = vec![0.0; model_joints.len()];
+    let mut effort_buf = vec![0.0; order.len()];
+    let mut limiter = RateLimited::new(Duration::from_secs(2));
+    let started = Instant::now();
+    let now = || started.elapsed().as_secs_f64();
+    let mut ticker = tokio::time::interval(TICK);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
+    let safe = cfg.supervisor.safe_command.describe();
+
+    {
+        let js = js_sub.async_stream();
+        let mut js = std::pin::pin!(js);
+        let reqs = reset_srv.receive_request_stream();
+        let mut reqs = std::pin::pin!(reqs);
+        let shutdown = shutdown_signal();
+        let mut shutdown = std::pin::pin!(shutdown);
+        loop {
+            tokio::select! {
+                sig = &mut shutdown => {
+                    log::info!("{}: shutting down", sig.map_or_else(|e| e.to_string(), |s| format!("{s:?}")));
+                    break;
+                }
+                Some(msg) = js.next() => {
+                    let msg = match msg {
+                        Ok((m, _)) => m,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, "read", "joint_states: cannot read a message: {e:?}");
+                            continue;
+                        }
+                    };
+                    if live.generation() != seen_gen {
+                        seen_gen = live.generation();
+                        apply_live(&mut sup, &mut cfg, &live.snapshot());
+                    }
+                    let sample = named_sample(&msg);
+                    if let Err(e) = input.positions(&sample, &mut q) {
+                        warn_rate_limited!(limiter, e.kind(), "joint_states refused: {e}");
+                        continue;
+                    }
+                    let has_v = input.velocities(&sample, &mut qd);
+                    let stamp = msg.header.stamp;
+                    let step = match sup.on_measurement(now(), time_to_secs_f64(stamp), &q, has_v.then_some(&qd[..])) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, e.kind(), "joint_states refused: {e}");
+                            continue;
+                        }
+                    };
+                    if let Some((t, prev)) = step.source_restarted {
+                        log::warn!("joint_states stamps restarted at {t} s (was {prev} s): resetting the controller");
+                    }
+                    if step.resumed {
+                        log::info!("joint_states are back: control resumes");
+                    }
+                    let mut ok = effort_pub.publish(effort_command(step.answer.effort(), &order, &mut effort_buf)).is_ok();
+                    if let Answer::Cycle(out) = step.answer {
+                        ok &= des_pub.publish(JointState::new(stamp, &model_joints, &out.q_des, &out.qd_des, &[])).is_ok();
+                        ok &= est_pub.publish(JointState::new(stamp, &model_joints, &out.q_hat, &out.qd_hat, &[])).is_ok();
+                        if out.estimate_valid {
+                            ok &= ext_pub.publish(JointState::new(stamp, &model_joints, &[], &[], &out.tau_ext)).is_ok();
+                            for ((p, w), tip) in wrench_pubs.iter().zip(&out.wrench).zip(&tips) {
+                                ok &= p.publish(wrench_stamped(stamp, tip, w)).is_ok();
+                            }
+                        }
+                    }
+                    if !ok {
+                        warn_rate_limited!(limiter, "publish", "a publish failed (a subscriber too slow?)");
+                    }
+                }
+                _ = ticker.tick() => {
+                    let tick = sup.on_tick(now());
+                    if tick.went_stale {
+                        log::warn!(
+                            "no valid joint_states for {:.0} ms: holding the safe command ({safe}), estimate invalid",
+                            cfg.supervisor.state_timeout_s * 1e3,
+                        );
+                    }
+                    if let Some(e) = tick.safe_effort {
+                        let _ = effort_pub.publish(effort_command(e, &order, &mut effort_buf));
+                    }
+                }
+                Some(req) = reqs.next() => {
+                    if let Ok((id, _)) = req {
+                        sup.reset();
+                        log::info!("reset: observers and reference start again at the next joint_states");
+                        let r = TriggerResponse { success: true, message: "controller reset".into() };
+                        if let Err(e) = reset_srv.async_send_response(id, r).await {
+                            log::warn!("reset response failed: {e:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // The endpoints drop here, before the node shuts down (they keep the participant alive).
+    Ok(())
+}
+
+/// Apply live parameter changes (the services checked them against the whole configuration):
+/// the design rule is re-run, the estimator swapped.
+fn apply_live(sup: &mut Supervisor, cfg: &mut ControllerConfig, p: &ParamValues) {
+    for e in PARAMS.apply_live(p, cfg) {
+        log::warn!("{e}");
+    }
+    let ctl: &mut Controller = sup.controller_mut();
+    let d = cfg.control.design.clone();
+    if d != ctl.params().design {
+        match ctl.set_design(None, d.clone()) {
+            Ok(()) => log::info!(
+                "design changed: λd = {}, ε0 = {}, ε = {}; gains re-derived (eq 27)",
+                d.lambda_d,
+                d.eps0,
+                d.eps
+            ),
+            Err(e) => log::warn!("design change refused: {e}"),
+        }
+    }
+    let k = cfg.control.estimator;
+    if k != ctl.params().estimator {
+        ctl.set_estimator(k);
+        log::info!("estimator changed to {}", k.as_str());
+    }
+}

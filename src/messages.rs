@@ -1,0 +1,30 @@
+//! Between the core's types and ROS 2 messages.
+
+use ros2_infra::msgs::{Float64MultiArray, JointState, Time, WrenchStamped};
+use smcspo_core::joints::NamedSample;
+use smcspo_core::model::Wrench;
+
+/// A `joint_states` message as the core's named joint sample (borrowed, no copy).
+pub fn named_sample(m: &JointState) -> NamedSample<'_> {
+    NamedSample {
+        names: &m.name,
+        position: &m.position,
+        velocity: &m.velocity,
+        effort: &m.effort,
+    }
+}
+
+/// A wrench as `geometry_msgs/WrenchStamped` in frame `frame_id` (the frame `F` of the wrench
+/// must be the one `frame_id` names: the caller's to match).
+pub fn wrench_stamped<F>(stamp: Time, frame_id: &str, w: &Wrench<F>) -> WrenchStamped {
+    WrenchStamped::new(stamp, frame_id, w.force.into(), w.torque.into())
+}
+
+/// The effort command in the order of the `joints` parameter (`order[k]` is the model index of
+/// its k-th joint), as ros2_control's effort group controller takes it.
+pub fn effort_command(effort: &[f64], order: &[usize], buf: &mut [f64]) -> Float64MultiArray {
+    for (m, &k) in buf.iter_mut().zip(order) {
+        *m = effort[k];
+    }
+    Float64MultiArray::from_vec(buf.to_vec())
+}

@@ -1,0 +1,424 @@
+//! Watches a running pair of nodes over DDS and rebuilds the offline tool's record from the
+//! topics, joined by stamp: the estimates of the controller against the simulator's ground
+//! truth. Used by the demo (a live line every 0.5 s, the metrics at the end) and by the tests
+//! that hold the DDS loop to the offline loop.
+
+use futures::StreamExt;
+use ros2_client::Subscription;
+use ros2_infra::msgs::{time_to_secs_f64, JointState, Time, WrenchStamped};
+use ros2_infra::node::RosNode;
+use ros2_infra::qos;
+use smcspo_core::closed_loop::force_acts;
+use smcspo_core::model::{LinkFrame, Wrench};
+use smcspo_core::record::{Axes, Run, RunMeta, Sample};
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+#[derive(Default, Clone)]
+struct Partial {
+    desired: Option<JointState>,
+    estimated: Option<JointState>,
+    tau_est: Option<Vec<f64>>,
+    wrench_est: Vec<Option<Wrench<LinkFrame>>>,
+    measured: Option<Vec<f64>>,
+    truth: Option<JointState>,
+    tau_true: Option<Vec<f64>>,
+    wrench_true: Vec<Option<Wrench<LinkFrame>>>,
+}
+
+impl Partial {
+    fn new(arms: usize) -> Self {
+        Partial {
+            wrench_est: vec![None; arms],
+            wrench_true: vec![None; arms],
+            ..Default::default()
+        }
+    }
+
+    /// Everything but the estimates, which the controller withholds while it warms up.
+    fn complete(&self) -> bool {
+        self.desired.is_some()
+            && self.estimated.is_some()
+            && self.measured.is_some()
+            && self.truth.is_some()
+            && self.tau_true.is_some()
+            && self.wrench_true.iter().all(Option::is_some)
+    }
+
+    fn estimates_in(&self) -> bool {
+        self.tau_est.is_some() && self.wrench_est.iter().all(Option::is_some)
+    }
+
+    fn into_sample(self, t: f64, n: usize) -> Sample {
+        let d = self.desired.unwrap_or_default();
+        let e = self.estimated.unwrap_or_default();
+        let tr = self.truth.unwrap_or_default();
+        let wrench_true: Vec<Wrench<LinkFrame>> = self
+            .wrench_true
+            .into_iter()
+            .map(Option::unwrap_or_default)
+            .collect();
+        Sample {
+            t,
+            q_ref: d.position,
+            qd_ref: d.velocity,
+            q_meas: self.measured.unwrap_or_default(),
+            q_true: tr.position,
+            qd_true: tr.velocity,
+            q_est: e.position,
+            qd_est: e.velocity,
+            tau_ext_true: self.tau_true.unwrap_or_default(),
+            tau_ext_est: self.tau_est.unwrap_or_else(|| vec![0.0; n]),
+            effort: tr.effort,
+            external_active: force_acts(&wrench_true),
+            wrench_true,
+            wrench_est: self
+                .wrench_est
+                .into_iter()
+                .map(Option::unwrap_or_default)
+                .collect(),
+        }
+    }
+}
+
+/// A stamp this much older than the newest one means the simulation started again (s).
+const RESTART_S: f64 = 0.5;
+
+fn key(t: Time) -> i64 {
+    (time_to_secs_f64(t) * 1e9).round() as i64
+}
+
+/// The message's wrench; its frame is the end effector's (the topic's `frame_id`).
+fn wrench_of(w: &WrenchStamped) -> Wrench<LinkFrame> {
+    let (f, t) = (&w.wrench.force, &w.wrench.torque);
+    Wrench::from_arrays([f.x, f.y, f.z], [t.x, t.y, t.z])
+}
+
+/// Topics of the controller (`controller_ns`, usually `/`) and simulator.
+pub struct Monitor {
+    desired: Subscription<JointState>,
+    estimated: Subscription<JointState>,
+    tau_est: Subscription<JointState>,
+    wrench_est: Vec<Subscription<WrenchStamped>>,
+    measured: Subscription<JointState>,
+    truth: Subscription<JointState>,
+    tau_true: Subscription<JointState>,
+    wrench_true: Vec<Subscription<WrenchStamped>>,
+    pub joint_names: Vec<String>,
+    pub arm_names: Vec<String>,
+    pub arm_axes: Vec<Axes>,
+}
+
+/// When to stop collecting.
+pub struct Until {
+    /// Stop at the first sample at or after this simulated time (s).
+    pub sim_time_s: f64,
+    /// Give up after this much wall time.
+    pub wall_timeout: Duration,
+    /// Print a live line this often (None: quiet).
+    pub live_every: Option<Duration>,
+}
+
+impl Monitor {
+    pub fn new(
+        node: &mut RosNode,
+        joint_names: Vec<String>,
+        arm_names: Vec<String>,
+        arm_axes: Vec<Axes>,
+    ) -> Result<Monitor, String> {
+        let e = |e: ros2_infra::node::RosError| e.to_string();
+        let q = qos::SUBSCRIPTION;
+        let mut wrench_est = Vec::new();
+        let mut wrench_true = Vec::new();
+        for a in &arm_names {
+            wrench_est.push(
+                node.create_subscription(&format!("/{a}_arm/reaction_wrench"), q.clone())
+                    .map_err(e)?,
+            );
+            wrench_true.push(
+                node.create_subscription(&format!("/sim/{a}_arm/contact_wrench"), q.clone())
+                    .map_err(e)?,
+            );
+        }
+        Ok(Monitor {
+            desired: node
+                .create_subscription("/desired_joint_states", q.clone())
+                .map_err(e)?,
+            estimated: node
+                .create_subscription("/smcspo_controller/estimated_joint_states", q.clone())
+                .map_err(e)?,
+            tau_est: node
+                .create_subscription("/external_torque", q.clone())
+                .map_err(e)?,
+            wrench_est,
+            measured: node
+                .create_subscription("/joint_states", q.clone())
+                .map_err(e)?,
+            truth: node
+                .create_subscription("/sim/true_joint_states", q.clone())
+                .map_err(e)?,
+            tau_true: node
+                .create_subscription("/sim/external_torque", q)
+                .map_err(e)?,
+            wrench_true,
+            joint_names,
+            arm_names,
+            arm_axes,
+        })
+    }
+
+    /// Collect samples until `until`; each sample once all its topics have arrived.
+    pub async fn collect(&self, until: &Until, meta: RunMeta) -> Run {
+        let arms = self.arm_names.len();
+        let n = self.joint_names.len();
+        let mut partial: BTreeMap<i64, Partial> = BTreeMap::new();
+        let mut samples: Vec<Sample> = Vec::new();
+        let started = Instant::now();
+        let mut last_live = Instant::now();
+
+        let mut des = std::pin::pin!(self.desired.async_stream());
+        let mut est = std::pin::pin!(self.estimated.async_stream());
+        let mut tau_e = std::pin::pin!(self.tau_est.async_stream());
+        let mut meas = std::pin::pin!(self.measured.async_stream());
+        let mut tru = std::pin::pin!(self.truth.async_stream());
+        let mut tau_t = std::pin::pin!(self.tau_true.async_stream());
+        let mut w_est: Vec<_> = self
+            .wrench_est
+            .iter()
+            .map(|s| Box::pin(s.async_stream()))
+            .collect();
+        let mut w_true: Vec<_> = self
+            .wrench_true
+            .iter()
+            .map(|s| Box::pin(s.async_stream()))
+            .collect();
+        let deadline = tokio::time::sleep(until.wall_timeout);
+        let mut deadline = std::pin::pin!(deadline);
+        let mut tick = tokio::time::interval(Duration::from_millis(50));
+        // Newest stamp (ns) that arrived in this run.
+        let mut newest: Option<i64> = None;
+
+        loop {
+            // One message from whichever topic has one.
+            let arrived: Option<i64> = tokio::select! {
+                _ = &mut deadline => break,
+                _ = tick.tick() => None,
+                Some(Ok((m, _))) = des.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).desired = Some(m); Some(k) }
+                Some(Ok((m, _))) = est.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).estimated = Some(m); Some(k) }
+                Some(Ok((m, _))) = tau_e.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_est = Some(m.effort); Some(k) }
+                Some(Ok((m, _))) = meas.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).measured = Some(m.position); Some(k) }
+                Some(Ok((m, _))) = tru.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).truth = Some(m); Some(k) }
+                Some(Ok((m, _))) = tau_t.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_true = Some(m.effort); Some(k) }
+                Some((i, m)) = next_wrench(&mut w_est) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_est[i] = Some(wrench_of(&m)); Some(k) }
+                Some((i, m)) = next_wrench(&mut w_true) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(wrench_of(&m)); Some(k) }
+            };
+            // The simulator started again at t = 0 (~/reset, loop_period, a new process): so
+            // does the record, without what is left of the old run. Told by the stamps of what
+            // arrives, before anything is dropped as old below.
+            if let Some(k) = arrived {
+                let restart_ns = (RESTART_S * 1e9) as i64;
+                if newest.is_some_and(|n| k < n - restart_ns) {
+                    samples.clear();
+                    partial.retain(|k2, _| *k2 <= k + restart_ns);
+                    newest = Some(k);
+                } else {
+                    newest = Some(newest.map_or(k, |n| n.max(k)));
+                }
+            }
+            // A sample is final when it is complete and either has its estimates or a later
+            // sample already does (the controller withheld them).
+            let newest_with_estimates = partial
+                .iter()
+                .rev()
+                .find(|(_, p)| p.estimates_in())
+                .map(|(k, _)| *k);
+            let ready: Vec<i64> = partial
+                .iter()
+                .filter(|(k, p)| {
+                    p.complete()
+                        && (p.estimates_in() || newest_with_estimates.is_some_and(|n| n > **k))
+                })
+                .map(|(k, _)| *k)
+                .collect();
+            let mut done = false;
+            for k in ready {
+                if let Some(p) = partial.remove(&k) {
+                    let t = k as f64 * 1e-9;
+                    if samples.last().is_some_and(|s| s.t >= t) {
+                        continue; // a re-announced state
+                    }
+                    samples.push(p.into_sample(t, n));
+                    // A run ends at sim_time_s, once it has begun before it: the tail of the
+                    // previous run (the simulator goes past sim_time_s before it starts again)
+                    // is not a run.
+                    done |= t >= until.sim_time_s && samples[0].t < until.sim_time_s;
+                }
+            }
+            // Old fragments (a lost message) must not pile up.
+            if let Some(last) = samples.last() {
+                let cutoff = ((last.t - 2.0) * 1e9) as i64;
+                partial.retain(|k, _| *k > cutoff);
+            }
+            if let (Some(every), Some(s)) = (until.live_every, samples.last()) {
+                if last_live.elapsed() >= every {
+                    last_live = Instant::now();
+                    println!("{}", live_line(s, &self.arm_names));
+                }
+            }
+            if done || (arrived.is_none() && started.elapsed() > until.wall_timeout) {
+                break;
+            }
+        }
+        Run {
+            joint_names: self.joint_names.clone(),
+            arm_names: self.arm_names.clone(),
+            arm_axes: self.arm_axes.clone(),
+            samples,
+            meta,
+        }
+    }
+}
+
+async fn next_wrench<S>(streams: &mut [std::pin::Pin<Box<S>>]) -> Option<(usize, WrenchStamped)>
+where
+    S: futures::Stream<
+        Item = Result<(WrenchStamped, ros2_client::MessageInfo), ros2_client::ReadError>,
+    >,
+{
+    if streams.is_empty() {
+        return futures::future::pending().await;
+    }
+    let futs = streams
+        .iter_mut()
+        .enumerate()
+        .map(|(i, s)| Box::pin(async move { (i, s.next().await) }));
+    let ((i, m), _, _) = futures::future::select_all(futs).await;
+    match m {
+        Some(Ok((w, _))) => Some((i, w)),
+        _ => None,
+    }
+}
+
+/// `t = 5.500 s | left: true 1.23 N, est 1.20 N | right: ...` (force norms).
+pub fn live_line(s: &Sample, arms: &[String]) -> String {
+    let mut line = format!("t = {:6.3} s", s.t);
+    for (i, a) in arms.iter().enumerate() {
+        let t = s.wrench_true.get(i).map_or(f64::NAN, |w| w.force.norm());
+        let e = s.wrench_est.get(i).map_or(f64::NAN, |w| w.force.norm());
+        line.push_str(&format!(" | {a}: true {t:5.2} N, est {e:5.2} N"));
+    }
+    line
+}
+
+/// `smcspo_monitor [--duration S] [--runs N] [--noise on|off] [--quiet] [--out DIR]
+/// [--ros-args ...]`: watch
+/// the pair, print a live line every 0.5 s, and at the end the metrics as one JSON line (the
+/// offline tool's). `--runs N` records N runs one after the other (0: until SIGINT), each from
+/// the simulator's t = 0 (it starts again after ~/reset or with `loop_period`) to `--duration`,
+/// and prints one line of metrics per run (`{"error": ...}` for a run without samples).
+/// `--noise` only records the simulator's setting in the metrics (default on).
+pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
+    let mut duration = 10.0;
+    let mut runs: u64 = 1;
+    let mut noise = true;
+    let mut quiet = false;
+    let mut out: Option<std::path::PathBuf> = None;
+    let mut it = args.program_args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--duration" => {
+                duration = it
+                    .next()
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|d| d.is_finite() && *d > 0.0)
+                    .ok_or("--duration: expected a positive number of seconds")?
+            }
+            "--runs" => {
+                runs = it
+                    .next()
+                    .and_then(|v| v.parse::<u64>().ok())
+                    .ok_or("--runs: expected a number of runs (0: until SIGINT)")?
+            }
+            "--noise" => {
+                noise = match it.next().map(String::as_str) {
+                    Some("on") => true,
+                    Some("off") => false,
+                    _ => return Err("--noise: expected on or off (the simulator's)".into()),
+                }
+            }
+            "--quiet" => quiet = true,
+            "--out" => out = Some(it.next().ok_or("--out: expected a directory")?.into()),
+            other => {
+                return Err(format!(
+                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR)"
+                ))
+            }
+        }
+    }
+    if runs != 1 && out.is_some() {
+        return Err("--out writes one run: use it with --runs 1".into());
+    }
+    use smcspo_core::scenario;
+    let model = scenario::load_model(&scenario::default_urdf(), &scenario::DUAL_ARM)?;
+    let world = smcspo_core::sim::World::new(
+        model.clone(),
+        smcspo_core::sim::SimParams::load(&scenario::default_sim_params())
+            .map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    let axes = smcspo_core::closed_loop::arm_axes(&world);
+    let mut node = RosNode::new(
+        &args,
+        "smcspo_monitor",
+        "/",
+        ros2_infra::params::ParamDecls::new(),
+        None,
+    )
+    .map_err(|e| e.to_string())?;
+    let arms = model.chains.iter().map(|c| c.name.clone()).collect();
+    let mon = Monitor::new(&mut node, model.joint_names(), arms, axes)?;
+    node.start_spinner().map_err(|e| e.to_string())?;
+    let until = Until {
+        sim_time_s: duration,
+        wall_timeout: Duration::from_secs_f64(duration * 3.0 + 30.0),
+        live_every: if quiet {
+            None
+        } else {
+            Some(Duration::from_millis(500))
+        },
+    };
+    // One signal future for all the runs: a SIGINT between two of them is not lost.
+    let shutdown = ros2_infra::shutdown::shutdown_signal();
+    let mut shutdown = std::pin::pin!(shutdown);
+    let mut result = Ok(());
+    let mut i = 0;
+    while runs == 0 || i < runs {
+        i += 1;
+        let run = tokio::select! {
+            r = mon.collect(&until, RunMeta::new("dds", "spo", "model", noise)) => r,
+            _ = &mut shutdown => break,
+        };
+        let metrics = if run.samples.len() < 2 {
+            Err(format!(
+                "received {} complete samples: are both nodes running on this domain?",
+                run.samples.len()
+            ))
+        } else {
+            smcspo_core::metrics::compute_metrics(&run).map_err(|e| e.to_string())
+        };
+        let written = match (&metrics, &out) {
+            (Ok(_), Some(dir)) => smcspo_offline::report::write_run_report(&run, dir)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+            _ => Ok(()),
+        };
+        match metrics.and_then(|m| written.map(|()| m)) {
+            Ok(m) => println!("{}", serde_json::to_string(&m).unwrap_or_default()),
+            Err(e) if runs == 1 => result = Err(e),
+            Err(e) => println!("{}", serde_json::json!({ "error": e })),
+        }
+    }
+    drop(mon);
+    node.shutdown();
+    result
+}

@@ -1,4 +1,0 @@
-pub mod bench;
-pub mod cli;
-pub mod closed_loop;
-pub mod report;

@@ -1,0 +1,70 @@
+//! The robot model of a node: from a URDF file or the `/robot_description` topic, with the
+//! arms named NAME:TIP_LINK.
+
+use futures::StreamExt;
+use ros2_infra::msgs::StringMsg;
+use smcspo_core::model::{self, Model};
+
+/// Where a node's robot comes from: parameters `robot_description_file`, `arms`, `joints`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotSource {
+    /// A URDF file; empty: the `/robot_description` topic.
+    pub file: String,
+    /// Arms as `NAME:TIP_LINK`.
+    pub arms: Vec<String>,
+    /// Order of the effort command (empty: the model's joint order).
+    pub joints: Vec<String>,
+}
+
+impl RobotSource {
+    /// The package's dual arm.
+    pub fn package_default() -> RobotSource {
+        RobotSource {
+            file: smcspo_core::scenario::default_urdf().display().to_string(),
+            arms: vec!["left:left_ee".into(), "right:right_ee".into()],
+            joints: Vec::new(),
+        }
+    }
+
+    /// `arms` as `(name, tip)` pairs; an entry that is not NAME:TIP_LINK is an error naming it.
+    pub fn arm_pairs(&self) -> Result<Vec<(String, String)>, String> {
+        self.arms
+            .iter()
+            .map(|a| {
+                a.split_once(':')
+                    .filter(|(n, t)| !n.is_empty() && !t.is_empty())
+                    .map(|(n, t)| (n.to_string(), t.to_string()))
+                    .ok_or_else(|| format!("'{a}' is not NAME:TIP_LINK"))
+            })
+            .collect()
+    }
+}
+
+/// The model from the file, or from `/robot_description` (transient local, as
+/// robot_state_publisher gives it) when the file is empty.
+pub async fn load_model(
+    src: &RobotSource,
+    desc: &ros2_client::Subscription<StringMsg>,
+) -> Result<Model, String> {
+    let arms = src
+        .arm_pairs()
+        .map_err(|e| format!("parameter 'arms': {e}"))?;
+    let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    if !src.file.is_empty() {
+        return model::load_file(std::path::Path::new(&src.file), &spec, model::GRAVITY)
+            .map_err(|e| format!("parameter 'robot_description_file': {e}"));
+    }
+    log::info!("robot_description_file is empty: waiting for /robot_description");
+    let stream = desc.async_stream();
+    let mut stream = std::pin::pin!(stream);
+    loop {
+        match stream.next().await {
+            Some(Ok((m, _))) => {
+                return model::build("/robot_description", &m.data, &spec, model::GRAVITY)
+                    .map_err(|e| e.to_string())
+            }
+            Some(Err(e)) => log::warn!("/robot_description: cannot read a message: {e:?}"),
+            None => return Err("/robot_description: subscription ended".into()),
+        }
+    }
+}

@@ -1,0 +1,621 @@
+//! The simulator node `dual_arm_sim`: `joint_effort` in → the simulator's loop ([`SimLoop`]) →
+//! `joint_states`, `/clock` and the ground truth out. Real time at `rate_hz`, or `lockstep`:
+//! one step per received command, deterministic and as fast as the loop goes. A thin adapter:
+//! when to step, hold or publish is the core's ([`smcspo_core::supervise::sim_loop`]).
+
+use crate::messages::wrench_stamped;
+use crate::robot_description::{self, RobotSource};
+use futures::StreamExt;
+use ros2_client::{ParameterValue, Publisher};
+use ros2_infra::args::RosArgs;
+use ros2_infra::logging::RateLimited;
+use ros2_infra::msgs::{
+    stamp_from_secs, Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse,
+    WrenchStamped,
+};
+use ros2_infra::node::RosNode;
+use ros2_infra::params::{value, ParamDef, ParamTable, Range};
+use ros2_infra::shutdown::shutdown_signal;
+use ros2_infra::ticker::Ticker;
+use ros2_infra::{qos, warn_rate_limited};
+use smcspo_core::joints::{command_to_model, joint_order};
+use smcspo_core::params::{Case, ParamError};
+use smcspo_core::scenario;
+use smcspo_core::sim::{SimParams, World};
+use smcspo_core::supervise::sim_loop::COMMAND_TIMEOUT_RANGE;
+use smcspo_core::supervise::{SimEvent, SimLoop, SimLoopParams, SimSink};
+use std::time::{Duration, Instant};
+
+pub const NODE_NAME: &str = "dual_arm_sim";
+
+/// How often a running simulator rewrites `stats_file` (a soak reads it as it goes).
+const STATS_EVERY: Duration = Duration::from_secs(5);
+
+/// How the simulator runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// `joint_states` at `rate_hz` of wall time.
+    Realtime,
+    /// One step per received command.
+    Lockstep,
+}
+
+impl Mode {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Mode::Realtime => "realtime",
+            Mode::Lockstep => "lockstep",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Mode, String> {
+        match s {
+            "realtime" => Ok(Mode::Realtime),
+            "lockstep" => Ok(Mode::Lockstep),
+            other => Err(format!("'{other}' is not realtime or lockstep")),
+        }
+    }
+}
+
+/// Everything the simulator node is configured by: its parameters, typed.
+#[derive(Clone, Debug)]
+pub struct SimConfig {
+    pub robot: RobotSource,
+    /// The `sim:` YAML the world's parameters come from.
+    pub sim_params_file: String,
+    /// The paper's case: contact and external forces.
+    pub scenario: Case,
+    /// The world's parameters: the file's, with the ROS parameters bound to them applied.
+    pub sim: SimParams,
+    pub mode: Mode,
+    pub rate_hz: f64,
+    pub command_timeout_s: f64,
+    pub loop_period_s: f64,
+    pub stats_file: String,
+    pub lockstep_subscribers: i64,
+    pub cpu_dma_latency_us: i64,
+}
+
+impl SimConfig {
+    /// The defaults: the package's robot and the world of `sim_params_file` (read before the
+    /// node's parameters are declared, as the controller's file is).
+    pub fn defaults(sim_params_file: String) -> Result<SimConfig, String> {
+        let sim =
+            SimParams::load(std::path::Path::new(&sim_params_file)).map_err(|e| e.to_string())?;
+        let loop_defaults = SimLoopParams::default();
+        Ok(SimConfig {
+            robot: RobotSource::package_default(),
+            sim_params_file,
+            scenario: Case::IV,
+            sim,
+            mode: Mode::Realtime,
+            rate_hz: 1000.0,
+            command_timeout_s: loop_defaults.command_timeout_s,
+            loop_period_s: loop_defaults.loop_period_s,
+            stats_file: String::new(),
+            lockstep_subscribers: 1,
+            cpu_dma_latency_us: 0,
+        })
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.sim.validate().map_err(|e: ParamError| e.to_string())
+    }
+}
+
+/// The simulator's parameters (rows marked `from_file` take their default from
+/// `sim_params_file`, which a ROS value overrides).
+pub static PARAMS: ParamTable<SimConfig> = ParamTable {
+    validate: SimConfig::validate,
+    rows: &[
+        ParamDef {
+            name: "robot_description_file",
+            description: "URDF file; empty: take /robot_description",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.robot.file.clone()),
+            set: |c, v| {
+                c.robot.file = value::string(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "arms",
+            description: "arms as NAME:TIP_LINK (sim/NAME_arm/contact_wrench in frame TIP_LINK)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::StringArray(c.robot.arms.clone()),
+            set: |c, v| {
+                c.robot.arms = value::strings(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "joints",
+            description: "order of joint_effort (empty: the model's joint order)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::StringArray(c.robot.joints.clone()),
+            set: |c, v| {
+                c.robot.joints = value::strings(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "sim_params_file",
+            description: "YAML with the sim: section (defaults of the rows marked so)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.sim_params_file.clone()),
+            set: |c, v| {
+                c.sim_params_file = value::string(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "scenario",
+            description: "paper case I..IV (contact, external force)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.scenario.as_str().into()),
+            set: |c, v| {
+                c.scenario = value::string(v)?
+                    .parse()
+                    .map_err(|e: ParamError| e.reason)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "mode",
+            description: "realtime (joint_states at rate_hz) | lockstep (one step per command)",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.mode.as_str().into()),
+            set: |c, v| {
+                c.mode = value::parsed::<Mode>(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "rate_hz",
+            description: "joint_states rate in real time (Hz)",
+            live: false,
+            range: Some(Range::Double { min: 1.0, max: 1e4 }),
+            from_file: false,
+            get: |c| ParameterValue::Double(c.rate_hz),
+            set: |c, v| {
+                c.rate_hz = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "command_timeout",
+            description: "hold the last effort this long (s), then zero",
+            live: false,
+            range: Some(Range::Double {
+                min: COMMAND_TIMEOUT_RANGE.0,
+                max: COMMAND_TIMEOUT_RANGE.1,
+            }),
+            from_file: false,
+            get: |c| ParameterValue::Double(c.command_timeout_s),
+            set: |c, v| {
+                c.command_timeout_s = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "noise",
+            description: "encoder noise on joint_states (amplitude, hold, seed: the sim file's)",
+            live: false,
+            range: None,
+            from_file: true,
+            get: |c| ParameterValue::Boolean(c.sim.noise.enabled),
+            set: |c, v| {
+                c.sim.noise.enabled = value::bool(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "stats_file",
+            description: "write loop statistics (JSON) here every 5 s and at exit",
+            live: false,
+            range: None,
+            from_file: false,
+            get: |c| ParameterValue::String(c.stats_file.clone()),
+            set: |c, v| {
+                c.stats_file = value::string(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "loop_period",
+            description:
+                "real time: start the world again at t = 0 every this many s of sim time (0: never)",
+            live: false,
+            range: Some(Range::Double { min: 0.0, max: 1e6 }),
+            from_file: false,
+            get: |c| ParameterValue::Double(c.loop_period_s),
+            set: |c, v| {
+                c.loop_period_s = value::f64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: "lockstep_subscribers",
+            description: "lockstep: joint_states subscribers to wait for before the first step",
+            live: false,
+            range: Some(Range::Integer { min: 0, max: 100 }),
+            from_file: false,
+            get: |c| ParameterValue::Integer(c.lockstep_subscribers),
+            set: |c, v| {
+                c.lockstep_subscribers = value::i64(v)?;
+                Ok(())
+            },
+        },
+        ParamDef {
+            name: ros2_infra::latency::PARAM,
+            description: ros2_infra::latency::DESCRIPTION,
+            live: false,
+            range: ros2_infra::latency::RANGE,
+            from_file: false,
+            get: |c| ParameterValue::Integer(c.cpu_dma_latency_us),
+            set: |c, v| {
+                c.cpu_dma_latency_us = value::i64(v)?;
+                Ok(())
+            },
+        },
+    ],
+};
+
+/// Write `json` to `file` through a temporary file and a rename, so that a reader never sees
+/// half of it.
+fn write_stats(file: &str, json: &str) {
+    let tmp = format!("{file}.tmp");
+    if let Err(e) =
+        std::fs::write(&tmp, format!("{json}\n")).and_then(|()| std::fs::rename(&tmp, file))
+    {
+        log::error!("parameter 'stats_file': cannot write '{file}': {e}");
+    }
+}
+
+/// The periodic writes of `stats_file`, on a thread of their own: a file write took up to
+/// 3 ms here (perf sched), three periods of the loop.
+struct StatsFile {
+    file: String,
+    tx: Option<std::sync::mpsc::Sender<String>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StatsFile {
+    fn new(file: String) -> Result<StatsFile, String> {
+        if file.is_empty() {
+            return Ok(StatsFile {
+                file,
+                tx: None,
+                thread: None,
+            });
+        }
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        let f = file.clone();
+        let thread = std::thread::Builder::new()
+            .name("stats-file".into())
+            .spawn(move || {
+                for json in rx {
+                    write_stats(&f, &json);
+                }
+            })
+            .map_err(|e| format!("cannot start the stats_file thread: {e}"))?;
+        Ok(StatsFile {
+            file,
+            tx: Some(tx),
+            thread: Some(thread),
+        })
+    }
+
+    fn enabled(&self) -> bool {
+        self.tx.is_some()
+    }
+
+    fn send(&self, json: String) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(json);
+        }
+    }
+
+    /// The last write, after the pending ones.
+    fn finish(mut self, json: &str) {
+        drop(self.tx.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        if !self.file.is_empty() {
+            write_stats(&self.file, json);
+        }
+    }
+}
+
+/// The loop's output onto DDS.
+struct Publishers {
+    js: Publisher<JointState>,
+    truth_js: Publisher<JointState>,
+    clock: Publisher<Clock>,
+    wrench: Vec<Publisher<WrenchStamped>>,
+    ext: Publisher<JointState>,
+    names: Vec<String>,
+    tips: Vec<String>,
+    limiter: RateLimited,
+}
+
+impl SimSink for Publishers {
+    /// `joint_states`: the measured (noisy) positions, true velocities, applied effort.
+    fn state(&mut self, w: &World) {
+        let st = stamp_from_secs(w.time());
+        let m = JointState::new(
+            st,
+            &self.names,
+            w.measured_positions(),
+            w.velocities(),
+            &w.truth().applied_effort,
+        );
+        if self.js.publish(m).is_err() {
+            warn_rate_limited!(self.limiter, "publish", "a publish failed");
+        }
+    }
+
+    /// `/clock` and the ground truth. The loop sends them once the command for this state is
+    /// in: a `/clock` sent with `joint_states` reaches the controller's process as it computes
+    /// (ros2-client's spinner subscribes to it) and cost the round trip tens of µs;
+    /// subscribers of the truth join by stamp.
+    fn truth(&mut self, w: &World) {
+        let st = stamp_from_secs(w.time());
+        let truth = w.truth();
+        let mut ok = self.clock.publish(Clock { clock: st }).is_ok();
+        ok &= self
+            .truth_js
+            .publish(JointState::new(
+                st,
+                &self.names,
+                w.positions(),
+                w.velocities(),
+                &truth.applied_effort,
+            ))
+            .is_ok();
+        ok &= self
+            .ext
+            .publish(JointState::new(
+                st,
+                &self.names,
+                &[],
+                &[],
+                &truth.external_torque,
+            ))
+            .is_ok();
+        for ((p, a), tip) in self.wrench.iter().zip(&truth.arms).zip(&self.tips) {
+            ok &= p.publish(wrench_stamped(st, tip, &a.wrench_ee)).is_ok();
+        }
+        if !ok {
+            warn_rate_limited!(self.limiter, "publish", "a publish failed");
+        }
+    }
+
+    fn event(&mut self, e: SimEvent<'_>) {
+        match e {
+            SimEvent::ZeroEffort { after_s } => log::warn!(
+                "no effort command for {:.0} ms: applying zero effort",
+                after_s * 1e3
+            ),
+            SimEvent::CommandsBack => log::info!("effort commands are back"),
+            SimEvent::LoopRestart { period_s, count } => log::info!(
+                "loop_period: {period_s} s done ({count} times): the world starts again at t = 0"
+            ),
+            SimEvent::Stopped(err) => {
+                log::error!("simulation stopped: {err}; call ~/reset to start again")
+            }
+            SimEvent::Reset => log::info!("reset: the world is back at its initial state, t = 0"),
+        }
+    }
+}
+
+/// Run the node until SIGINT/SIGTERM.
+pub async fn run(args: RosArgs) -> Result<(), String> {
+    let fqn = args
+        .resolver(NODE_NAME, "/")
+        .map_err(|e| e.to_string())?
+        .fully_qualified_node_name();
+    let file = args
+        .string_override(&fqn, "sim_params_file")?
+        .unwrap_or_else(|| scenario::default_sim_params().display().to_string());
+    let defaults = SimConfig::defaults(file)?;
+    let (mut node, cfg) = RosNode::from_table(&args, NODE_NAME, "/", &PARAMS, defaults)?;
+    // Whatever `serve` returns, leave the graph in order (see the controller node).
+    let result = serve(&mut node, cfg).await;
+    node.shutdown();
+    result
+}
+
+/// The node's life once it exists: the world, the endpoints, the loop until SIGINT/SIGTERM.
+async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
+    let lockstep = cfg.mode == Mode::Lockstep;
+    let stats_out = StatsFile::new(cfg.stats_file.clone())?;
+
+    let desc_sub = node
+        .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
+        .map_err(|e| e.to_string())?;
+    let model = robot_description::load_model(&cfg.robot, &desc_sub).await?;
+    drop(desc_sub);
+    let names = model.joint_names();
+    let joints = match cfg.robot.joints.as_slice() {
+        [] => names.clone(),
+        j => j.to_vec(),
+    };
+    let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
+    let world = World::new(model.clone(), cfg.sim.clone().with_case(cfg.scenario))
+        .map_err(|e| e.to_string())?;
+    let steps_per_publish = ((1.0 / (cfg.rate_hz * world.dt())).round() as u64).max(1);
+    let dt = world.dt();
+    let mut sim = SimLoop::new(
+        world,
+        SimLoopParams {
+            lockstep,
+            steps_per_publish,
+            command_timeout_s: cfg.command_timeout_s,
+            loop_period_s: cfg.loop_period_s,
+        },
+    );
+
+    let e = |e: ros2_infra::node::RosError| e.to_string();
+    let mut wrench = Vec::new();
+    for c in &model.chains {
+        wrench.push(
+            node.create_publisher::<WrenchStamped>(
+                &format!("sim/{}_arm/contact_wrench", c.name),
+                qos::PUBLISHER,
+            )
+            .map_err(e)?,
+        );
+    }
+    let mut pubs = Publishers {
+        js: node
+            .create_publisher("joint_states", qos::PUBLISHER)
+            .map_err(e)?,
+        truth_js: node
+            .create_publisher("sim/true_joint_states", qos::PUBLISHER)
+            .map_err(e)?,
+        clock: node
+            .create_publisher("/clock", qos::CLOCK_PUBLISHER)
+            .map_err(e)?,
+        wrench,
+        ext: node
+            .create_publisher("sim/external_torque", qos::PUBLISHER)
+            .map_err(e)?,
+        names: names.clone(),
+        tips: model.chains.iter().map(|c| c.tip_link.clone()).collect(),
+        limiter: RateLimited::new(Duration::from_secs(2)),
+    };
+    let cmd_sub = node
+        .create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION)
+        .map_err(e)?;
+    let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    node.start_spinner().map_err(e)?;
+    // Held from here (start-up checks passed) until the node exits.
+    let _latency = ros2_infra::latency::hold(cfg.cpu_dma_latency_us);
+    log::info!(
+        "{} ready on domain {}: case {}, {} at {} Hz ({steps_per_publish} physics steps of {dt} s per publish)",
+        node.names().fully_qualified_node_name(),
+        node.domain_id(),
+        cfg.scenario,
+        if lockstep { "lockstep" } else { "real time" },
+        cfg.rate_hz,
+    );
+
+    let mut cmd = vec![0.0; names.len()];
+    let mut limiter = RateLimited::new(Duration::from_secs(2));
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let mut ticker = Ticker::start(if lockstep {
+        Duration::from_millis(100)
+    } else {
+        period
+    })
+    .map_err(|e| format!("cannot start the real-time ticker thread: {e}"))?;
+    if lockstep {
+        // One command per published state: start only once the loop's peers are matched, so
+        // that no state goes unanswered and no command is answered twice.
+        let want = cfg.lockstep_subscribers as usize;
+        let js_topic = node
+            .names()
+            .resolve_topic("joint_states")
+            .map_err(|e| e.to_string())?;
+        let cmd_topic = node
+            .names()
+            .resolve_topic("joint_effort")
+            .map_err(|e| e.to_string())?;
+        let wait = async {
+            while node.node().subscription_count(&js_topic) < want
+                || node.node().publisher_count(&cmd_topic) < 1
+            {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        };
+        tokio::select! {
+            _ = wait => {}
+            sig = shutdown_signal() => {
+                log::info!("{sig:?} while waiting for peers: shutting down");
+                return Ok(());
+            }
+        }
+    }
+    let started = Instant::now();
+    let now = || started.elapsed().as_secs_f64();
+    let mut last_stats = started;
+    sim.start(now(), &mut pubs);
+
+    {
+        let cmds = cmd_sub.async_stream();
+        let mut cmds = std::pin::pin!(cmds);
+        let reqs = reset_srv.receive_request_stream();
+        let mut reqs = std::pin::pin!(reqs);
+        let shutdown = shutdown_signal();
+        let mut shutdown = std::pin::pin!(shutdown);
+        loop {
+            tokio::select! {
+                sig = &mut shutdown => {
+                    log::info!("{}: shutting down", sig.map_or_else(|e| e.to_string(), |s| format!("{s:?}")));
+                    break;
+                }
+                Some(m) = cmds.next() => {
+                    let m = match m {
+                        Ok((m, _)) => m,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, "read", "joint_effort: cannot read a message: {e:?}");
+                            continue;
+                        }
+                    };
+                    if let Err(e) = command_to_model(&m.data, &order, &names, &mut cmd) {
+                        warn_rate_limited!(limiter, e.kind(), "joint_effort refused, holding the last valid command: {e}");
+                        continue;
+                    }
+                    match sim.on_command(now(), &cmd, &mut pubs) {
+                        Err(e) => warn_rate_limited!(limiter, "cmd", "joint_effort refused: {e}"),
+                        Ok(o) => {
+                            // The idle part of the cycle: the figures here, the file elsewhere.
+                            if o.answered && !lockstep && stats_out.enabled() && last_stats.elapsed() >= STATS_EVERY {
+                                last_stats = Instant::now();
+                                stats_out.send(stats_json(&sim, now()));
+                            }
+                        }
+                    }
+                }
+                _ = ticker.tick() => sim.on_tick(now(), &mut pubs),
+                Some(req) = reqs.next() => {
+                    if let Ok((id, _)) = req {
+                        sim.reset(now(), &mut pubs);
+                        let r = TriggerResponse { success: true, message: "simulation reset".into() };
+                        if let Err(e) = reset_srv.async_send_response(id, r).await {
+                            log::warn!("reset response failed: {e:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    sim.finish(&mut pubs);
+    let json = stats_json(&sim, now());
+    stats_out.finish(&json);
+    log::info!("loop statistics: {json}");
+    // The endpoints drop here, before the node shuts down (they keep the participant alive).
+    Ok(())
+}
+
+fn stats_json(sim: &SimLoop, now: f64) -> String {
+    serde_json::to_string(&sim.stats(now)).unwrap_or_default()
+}
