@@ -10,9 +10,9 @@
 # Shared by every node started with this file.
 /**:
   ros__parameters:
-    # arms as NAME:TIP_LINK (NAME_arm/reaction_wrench in frame TIP_LINK)
+    # arms as NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK)
     arms: ["left:left_ee", "right:right_ee"]
-    # paper case I..IV whose reference to follow
+    # paper case I..IV (the reference; contact and external force)
     scenario: "IV"
     # hold a CPU wake-up latency request of this many µs while running (/dev/cpu_dma_latency); -1: none
     cpu_dma_latency_us: 0

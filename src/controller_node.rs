@@ -5,7 +5,8 @@
 //! stale and what to command then are the core's ([`smcspo_core::supervise`]).
 
 use crate::messages::{effort_command, named_sample, wrench_stamped};
-use crate::robot_description::{self, RobotSource};
+use crate::node_common::{self, NodeCommon};
+use crate::robot_description;
 use futures::StreamExt;
 use ros2_client::ParameterValue;
 use ros2_infra::args::RosArgs;
@@ -23,7 +24,7 @@ use smcspo_core::control::{
     LAMBDA_D_RANGE,
 };
 use smcspo_core::joints::{joint_order, JointInput};
-use smcspo_core::params::{Case, ParamError};
+use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
 use smcspo_core::supervise::{
     Answer, SafeCommand, Supervisor, SupervisorParams, STATE_TIMEOUT_RANGE,
@@ -38,16 +39,16 @@ const TICK: Duration = Duration::from_millis(10);
 /// Everything the controller node is configured by: its parameters, typed.
 #[derive(Clone, Debug)]
 pub struct ControllerConfig {
-    pub robot: RobotSource,
+    /// The robot, whose reference to follow (the paper's cases), the real-time request.
+    pub common: NodeCommon,
     /// The `control:` YAML the core parameters come from.
     pub control_params_file: String,
-    /// Whose reference to follow (the paper's cases).
-    pub scenario: Case,
     /// The core's parameters: the file's, with the ROS parameters bound to them applied.
     pub control: ControlParams,
     pub supervisor: SupervisorParams,
-    pub cpu_dma_latency_us: i64,
 }
+
+crate::has_common!(ControllerConfig);
 
 impl ControllerConfig {
     /// The defaults: the package's robot, and the core parameters of `control_params_file`
@@ -60,12 +61,10 @@ impl ControllerConfig {
         )
         .map_err(|e| e.to_string())?;
         Ok(ControllerConfig {
-            robot: RobotSource::package_default(),
+            common: NodeCommon::package_default(),
             control_params_file,
-            scenario: Case::IV,
             control,
             supervisor: SupervisorParams::default(),
-            cpu_dma_latency_us: 0,
         })
     }
 
@@ -87,169 +86,101 @@ const fn range((min, max): (f64, f64)) -> Option<Range> {
 /// The controller's parameters. Rows marked `from_file` take their default from
 /// `control_params_file`; a ROS value given for them (`-p`, a params file) overrides the file's,
 /// and `ros2 param get` shows the value in use.
+static COMMON: &[ParamDef<ControllerConfig>] = &node_common::rows::<ControllerConfig>();
+
+type Row = ParamDef<ControllerConfig>;
+
+static OWN: &[Row] = &[
+    Row::new(
+        "control_params_file",
+        "YAML with the control: section (defaults of the rows marked so)",
+        |c| ParameterValue::String(c.control_params_file.clone()),
+        |c, v| {
+            c.control_params_file = value::string(v)?;
+            Ok(())
+        },
+    ),
+    Row::new(
+        "decoupling",
+        "model (τ = M α3 ū + h from the URDF) | paper (the paper's τ = A α3 ū)",
+        |c| ParameterValue::String(c.control.decoupling.as_str().into()),
+        |c, v| {
+            c.control.decoupling = value::parsed::<Decoupling>(v)?;
+            Ok(())
+        },
+    )
+    .from_file(),
+    Row::new(
+        "estimator",
+        "spo (τ̂_ext = M ψ̂, the paper's) | momentum (generalized momentum observer)",
+        |c| ParameterValue::String(c.control.estimator.as_str().into()),
+        |c, v| {
+            c.control.estimator = value::parsed::<EstimatorKind>(v)?;
+            Ok(())
+        },
+    )
+    .live()
+    .from_file(),
+    Row::new(
+        "lambda_d",
+        "observer bandwidth λd (rad/s), all joints; the gains follow eq 27",
+        |c| ParameterValue::Double(c.control.design.lambda_d),
+        |c, v| {
+            c.control.design.lambda_d = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .live()
+    .range(range(LAMBDA_D_RANGE))
+    .from_file(),
+    Row::new(
+        "eps0",
+        "observer boundary layer ε0 (rad), all joints",
+        |c| ParameterValue::Double(c.control.design.eps0),
+        |c, v| {
+            c.control.design.eps0 = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .live()
+    .range(range(EPS0_RANGE))
+    .from_file(),
+    Row::new(
+        "eps",
+        "controller boundary layer ε (rad/s), all joints",
+        |c| ParameterValue::Double(c.control.design.eps),
+        |c, v| {
+            c.control.design.eps = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .live()
+    .range(range(EPS_RANGE))
+    .from_file(),
+    Row::new(
+        "state_timeout",
+        "no valid joint_states for this long (s, wall clock): the safe command",
+        |c| ParameterValue::Double(c.supervisor.state_timeout_s),
+        |c, v| {
+            c.supervisor.state_timeout_s = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(range(STATE_TIMEOUT_RANGE)),
+    Row::new(
+        "safe_command",
+        "while stale: gravity (compensation at the last position) | zero",
+        |c| ParameterValue::String(c.supervisor.safe_command.as_str().into()),
+        |c, v| {
+            c.supervisor.safe_command = value::parsed::<SafeCommand>(v)?;
+            Ok(())
+        },
+    ),
+];
+
 pub static PARAMS: ParamTable<ControllerConfig> = ParamTable {
+    groups: &[COMMON, OWN],
     validate: ControllerConfig::validate,
-    rows: &[
-        ParamDef {
-            name: "robot_description_file",
-            description: "URDF file; empty: take /robot_description",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.robot.file.clone()),
-            set: |c, v| {
-                c.robot.file = value::string(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "arms",
-            description: "arms as NAME:TIP_LINK (NAME_arm/reaction_wrench in frame TIP_LINK)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::StringArray(c.robot.arms.clone()),
-            set: |c, v| {
-                c.robot.arms = value::strings(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "joints",
-            description: "order of joint_effort (empty: the model's joint order)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::StringArray(c.robot.joints.clone()),
-            set: |c, v| {
-                c.robot.joints = value::strings(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "control_params_file",
-            description: "YAML with the control: section (defaults of the rows marked so)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.control_params_file.clone()),
-            set: |c, v| {
-                c.control_params_file = value::string(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "scenario",
-            description: "paper case I..IV whose reference to follow",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.scenario.as_str().into()),
-            set: |c, v| {
-                c.scenario = value::string(v)?
-                    .parse()
-                    .map_err(|e: ParamError| e.reason)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "decoupling",
-            description: "model (τ = M α3 ū + h from the URDF) | paper (the paper's τ = A α3 ū)",
-            live: false,
-            range: None,
-            from_file: true,
-            get: |c| ParameterValue::String(c.control.decoupling.as_str().into()),
-            set: |c, v| {
-                c.control.decoupling = value::parsed::<Decoupling>(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "estimator",
-            description:
-                "spo (τ̂_ext = M ψ̂, the paper's) | momentum (generalized momentum observer)",
-            live: true,
-            range: None,
-            from_file: true,
-            get: |c| ParameterValue::String(c.control.estimator.as_str().into()),
-            set: |c, v| {
-                c.control.estimator = value::parsed::<EstimatorKind>(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "lambda_d",
-            description: "observer bandwidth λd (rad/s), all joints; the gains follow eq 27",
-            live: true,
-            range: range(LAMBDA_D_RANGE),
-            from_file: true,
-            get: |c| ParameterValue::Double(c.control.design.lambda_d),
-            set: |c, v| {
-                c.control.design.lambda_d = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "eps0",
-            description: "observer boundary layer ε0 (rad), all joints",
-            live: true,
-            range: range(EPS0_RANGE),
-            from_file: true,
-            get: |c| ParameterValue::Double(c.control.design.eps0),
-            set: |c, v| {
-                c.control.design.eps0 = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "eps",
-            description: "controller boundary layer ε (rad/s), all joints",
-            live: true,
-            range: range(EPS_RANGE),
-            from_file: true,
-            get: |c| ParameterValue::Double(c.control.design.eps),
-            set: |c, v| {
-                c.control.design.eps = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "state_timeout",
-            description: "no valid joint_states for this long (s, wall clock): the safe command",
-            live: false,
-            range: range(STATE_TIMEOUT_RANGE),
-            from_file: false,
-            get: |c| ParameterValue::Double(c.supervisor.state_timeout_s),
-            set: |c, v| {
-                c.supervisor.state_timeout_s = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "safe_command",
-            description: "while stale: gravity (compensation at the last position) | zero",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.supervisor.safe_command.as_str().into()),
-            set: |c, v| {
-                c.supervisor.safe_command = value::parsed::<SafeCommand>(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: ros2_infra::latency::PARAM,
-            description: ros2_infra::latency::DESCRIPTION,
-            live: false,
-            range: ros2_infra::latency::RANGE,
-            from_file: false,
-            get: |c| ParameterValue::Integer(c.cpu_dma_latency_us),
-            set: |c, v| {
-                c.cpu_dma_latency_us = value::i64(v)?;
-                Ok(())
-            },
-        },
-    ],
 };
 
 /// Run the node until SIGINT/SIGTERM. Errors name the parameter, file or topic.
@@ -276,16 +207,16 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = robot_description::load_model(&cfg.robot, &desc_sub).await?;
+    let model = robot_description::load_model(&cfg.common.robot, &desc_sub).await?;
     drop(desc_sub);
     let model_joints = model.joint_names();
-    let joints = match cfg.robot.joints.as_slice() {
+    let joints = match cfg.common.robot.joints.as_slice() {
         [] => model_joints.clone(),
         j => j.to_vec(),
     };
     let order =
         joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
-    let scen = scenario::load_scenario(&scenario::scenario_file(cfg.scenario))
+    let scen = scenario::load_scenario(&scenario::scenario_file(cfg.common.scenario))
         .map_err(|e| e.to_string())?;
     let mut cp = cfg.control.clone();
     if !scen.reference.is_empty() {
@@ -323,12 +254,12 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
     node.start_spinner().map_err(e)?;
     // Held from here (start-up checks passed) until the node exits.
-    let _latency = ros2_infra::latency::hold(cfg.cpu_dma_latency_us);
+    let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
     log::info!(
         "{} ready on domain {}: case {}, {} decoupling, {} estimator, joints [{}]",
         node.names().fully_qualified_node_name(),
         node.domain_id(),
-        cfg.scenario,
+        cfg.common.scenario,
         cfg.control.decoupling.as_str(),
         cfg.control.estimator.as_str(),
         joints.join(", ")
@@ -460,5 +391,82 @@ fn apply_live(sup: &mut Supervisor, cfg: &mut ControllerConfig, p: &ParamValues)
     if k != ctl.params().estimator {
         ctl.set_estimator(k);
         log::info!("estimator changed to {}", k.as_str());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn configure(args: &[&str]) -> Result<ControllerConfig, String> {
+        let args = RosArgs::parse(std::iter::once("--ros-args").chain(args.iter().copied()))
+            .map_err(|e| e.to_string())?;
+        let ov = args
+            .parameter_overrides("/smcspo_controller")
+            .map_err(|e| e.to_string())?;
+        let defaults =
+            ControllerConfig::defaults(scenario::default_control_params().display().to_string())?;
+        let values = PARAMS
+            .decls(&defaults)
+            .resolve(&ov)
+            .map_err(|e| e.to_string())?;
+        PARAMS.configure(defaults, &values, &ov)
+    }
+
+    #[test]
+    fn values_reach_the_typed_configuration() {
+        let c = configure(&[
+            "-p",
+            "lambda_d:=150.0",
+            "-p",
+            "estimator:=momentum",
+            "-p",
+            "safe_command:=zero",
+            "-p",
+            "scenario:=II",
+        ])
+        .unwrap();
+        assert_eq!(c.control.design.lambda_d, 150.0);
+        assert_eq!(c.control.estimator, EstimatorKind::Momentum);
+        assert_eq!(c.supervisor.safe_command, SafeCommand::Zero);
+        assert_eq!(c.common.scenario, smcspo_core::params::Case::II);
+        // Rows bound to the core's file default to its values.
+        let d = configure(&[]).unwrap();
+        assert_eq!(
+            d.control,
+            ControllerConfig::defaults(d.control_params_file.clone())
+                .unwrap()
+                .control
+        );
+    }
+
+    #[test]
+    fn bad_values_name_the_parameter_and_where_it_came_from() {
+        for (arg, needle) in [
+            (
+                "scenario:=V",
+                "parameter 'scenario' from command line (-p): must be one of I, II, III, IV",
+            ),
+            (
+                "safe_command:=brake",
+                "parameter 'safe_command' from command line (-p): 'brake' is not zero or gravity",
+            ),
+            (
+                "estimator:=kalman",
+                "parameter 'estimator' from command line (-p): unknown estimator 'kalman'",
+            ),
+            (
+                "lambda_d:=0.5",
+                "parameter 'lambda_d' from command line (-p): value 0.5 is outside [1, 10000]",
+            ),
+            (
+                "state_timeout:=fast",
+                "parameter 'state_timeout' from command line (-p): expected double",
+            ),
+            ("lamda_d:=150.0", "unknown parameter 'lamda_d'"),
+        ] {
+            let e = configure(&["-p", arg]).unwrap_err();
+            assert!(e.contains(needle), "{arg}: {e}");
+        }
     }
 }

@@ -7,6 +7,7 @@
 pub mod controller_node;
 pub mod messages;
 pub mod monitor;
+pub mod node_common;
 pub mod param_docs;
 pub mod robot_description;
 pub mod sim_node;

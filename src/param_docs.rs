@@ -51,37 +51,36 @@ struct Row {
     description: &'static str,
 }
 
-fn rows_of<C>(
-    rows: &'static [ParamDef<C>],
+fn rows_of<C: 'static>(
+    rows: impl Iterator<Item = &'static ParamDef<C>>,
     c: &C,
     nodes: &'static str,
     file: &'static str,
 ) -> Vec<Row> {
-    rows.iter()
-        .map(|r| {
-            let v = (r.get)(c);
-            Row {
-                name: r.name,
-                nodes,
-                ty: ParamType::of(&v).map_or("?".into(), |t| t.to_string()),
-                default: cell(&v, r.from_file.then_some(file)),
-                live: r.live,
-                description: r.description,
-            }
-        })
-        .collect()
+    rows.map(|r| {
+        let v = (r.get)(c);
+        Row {
+            name: r.name,
+            nodes,
+            ty: ParamType::of(&v).map_or("?".into(), |t| t.to_string()),
+            default: cell(&v, r.from_file.then_some(file)),
+            live: r.live,
+            description: r.description,
+        }
+    })
+    .collect()
 }
 
 /// The README's table: both nodes, a parameter both have (same default, same meaning) once.
 pub fn readme_table() -> String {
     let (ctl, sim) = defaults();
     let mut rows = rows_of(
-        controller_node::PARAMS.rows,
+        controller_node::PARAMS.rows(),
         &ctl,
         "controller",
         "control.yaml",
     );
-    for r in rows_of(sim_node::PARAMS.rows, &sim, "sim", "sim.yaml") {
+    for r in rows_of(sim_node::PARAMS.rows(), &sim, "sim", "sim.yaml") {
         match rows.iter_mut().find(|x| {
             x.name == r.name && x.default == r.default && x.live == r.live && x.ty == r.ty
         }) {
@@ -141,7 +140,11 @@ fn portable(name: &str, v: &ParameterValue, from_file: bool) -> bool {
         }
 }
 
-fn section<C>(rows: &'static [ParamDef<C>], c: &C, skip: &[&str]) -> String {
+fn section<C: 'static>(
+    rows: impl Iterator<Item = &'static ParamDef<C>>,
+    c: &C,
+    skip: &[&str],
+) -> String {
     let mut out = String::new();
     for r in rows {
         let v = (r.get)(c);
@@ -163,8 +166,7 @@ fn section<C>(rows: &'static [ParamDef<C>], c: &C, skip: &[&str]) -> String {
 pub fn ros_params_yaml() -> String {
     let (ctl, sim) = defaults();
     let shared: Vec<&str> = controller_node::PARAMS
-        .rows
-        .iter()
+        .rows()
         .filter(|r| {
             sim_node::PARAMS
                 .row(r.name)
@@ -173,11 +175,10 @@ pub fn ros_params_yaml() -> String {
         .map(|r| r.name)
         .collect();
     let shared_section = section(
-        controller_node::PARAMS.rows,
+        controller_node::PARAMS.rows(),
         &ctl,
         &controller_node::PARAMS
-            .rows
-            .iter()
+            .rows()
             .map(|r| r.name)
             .filter(|n| !shared.contains(n))
             .collect::<Vec<_>>(),
@@ -197,9 +198,9 @@ pub fn ros_params_yaml() -> String {
          {}:\n  ros__parameters:\n{}\n\
          {}:\n  ros__parameters:\n{}",
         controller_node::NODE_NAME,
-        section(controller_node::PARAMS.rows, &ctl, &shared),
+        section(controller_node::PARAMS.rows(), &ctl, &shared),
         sim_node::NODE_NAME,
-        section(sim_node::PARAMS.rows, &sim, &shared),
+        section(sim_node::PARAMS.rows(), &sim, &shared),
     )
 }
 

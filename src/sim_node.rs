@@ -4,7 +4,8 @@
 //! when to step, hold or publish is the core's ([`smcspo_core::supervise::sim_loop`]).
 
 use crate::messages::wrench_stamped;
-use crate::robot_description::{self, RobotSource};
+use crate::node_common::{self, NodeCommon};
+use crate::robot_description;
 use futures::StreamExt;
 use ros2_client::{ParameterValue, Publisher};
 use ros2_infra::args::RosArgs;
@@ -19,7 +20,7 @@ use ros2_infra::shutdown::shutdown_signal;
 use ros2_infra::ticker::Ticker;
 use ros2_infra::{qos, warn_rate_limited};
 use smcspo_core::joints::{command_to_model, joint_order};
-use smcspo_core::params::{Case, ParamError};
+use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
 use smcspo_core::sim::{SimParams, World};
 use smcspo_core::supervise::sim_loop::COMMAND_TIMEOUT_RANGE;
@@ -63,11 +64,10 @@ impl std::str::FromStr for Mode {
 /// Everything the simulator node is configured by: its parameters, typed.
 #[derive(Clone, Debug)]
 pub struct SimConfig {
-    pub robot: RobotSource,
+    /// The robot, the paper's case (contact and external forces), the real-time request.
+    pub common: NodeCommon,
     /// The `sim:` YAML the world's parameters come from.
     pub sim_params_file: String,
-    /// The paper's case: contact and external forces.
-    pub scenario: Case,
     /// The world's parameters: the file's, with the ROS parameters bound to them applied.
     pub sim: SimParams,
     pub mode: Mode,
@@ -76,8 +76,9 @@ pub struct SimConfig {
     pub loop_period_s: f64,
     pub stats_file: String,
     pub lockstep_subscribers: i64,
-    pub cpu_dma_latency_us: i64,
 }
+
+crate::has_common!(SimConfig);
 
 impl SimConfig {
     /// The defaults: the package's robot and the world of `sim_params_file` (read before the
@@ -87,9 +88,8 @@ impl SimConfig {
             SimParams::load(std::path::Path::new(&sim_params_file)).map_err(|e| e.to_string())?;
         let loop_defaults = SimLoopParams::default();
         Ok(SimConfig {
-            robot: RobotSource::package_default(),
+            common: NodeCommon::package_default(),
             sim_params_file,
-            scenario: Case::IV,
             sim,
             mode: Mode::Realtime,
             rate_hz: 1000.0,
@@ -97,7 +97,6 @@ impl SimConfig {
             loop_period_s: loop_defaults.loop_period_s,
             stats_file: String::new(),
             lockstep_subscribers: 1,
-            cpu_dma_latency_us: 0,
         })
     }
 
@@ -108,172 +107,96 @@ impl SimConfig {
 
 /// The simulator's parameters (rows marked `from_file` take their default from
 /// `sim_params_file`, which a ROS value overrides).
+static COMMON: &[ParamDef<SimConfig>] = &node_common::rows::<SimConfig>();
+
+type Row = ParamDef<SimConfig>;
+
+static OWN: &[Row] = &[
+    Row::new(
+        "sim_params_file",
+        "YAML with the sim: section (defaults of the rows marked so)",
+        |c| ParameterValue::String(c.sim_params_file.clone()),
+        |c, v| {
+            c.sim_params_file = value::string(v)?;
+            Ok(())
+        },
+    ),
+    Row::new(
+        "mode",
+        "realtime (joint_states at rate_hz) | lockstep (one step per command)",
+        |c| ParameterValue::String(c.mode.as_str().into()),
+        |c, v| {
+            c.mode = value::parsed::<Mode>(v)?;
+            Ok(())
+        },
+    ),
+    Row::new(
+        "rate_hz",
+        "joint_states rate in real time (Hz)",
+        |c| ParameterValue::Double(c.rate_hz),
+        |c, v| {
+            c.rate_hz = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Double { min: 1.0, max: 1e4 })),
+    Row::new(
+        "command_timeout",
+        "hold the last effort this long (s), then zero",
+        |c| ParameterValue::Double(c.command_timeout_s),
+        |c, v| {
+            c.command_timeout_s = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Double {
+        min: COMMAND_TIMEOUT_RANGE.0,
+        max: COMMAND_TIMEOUT_RANGE.1,
+    })),
+    Row::new(
+        "noise",
+        "encoder noise on joint_states (amplitude, hold, seed: the sim file's)",
+        |c| ParameterValue::Boolean(c.sim.noise.enabled),
+        |c, v| {
+            c.sim.noise.enabled = value::bool(v)?;
+            Ok(())
+        },
+    )
+    .from_file(),
+    Row::new(
+        "stats_file",
+        "write loop statistics (JSON) here every 5 s and at exit",
+        |c| ParameterValue::String(c.stats_file.clone()),
+        |c, v| {
+            c.stats_file = value::string(v)?;
+            Ok(())
+        },
+    ),
+    Row::new(
+        "loop_period",
+        "real time: start the world again at t = 0 every this many s of sim time (0: never)",
+        |c| ParameterValue::Double(c.loop_period_s),
+        |c, v| {
+            c.loop_period_s = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Double { min: 0.0, max: 1e6 })),
+    Row::new(
+        "lockstep_subscribers",
+        "lockstep: joint_states subscribers to wait for before the first step",
+        |c| ParameterValue::Integer(c.lockstep_subscribers),
+        |c, v| {
+            c.lockstep_subscribers = value::i64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Integer { min: 0, max: 100 })),
+];
+
 pub static PARAMS: ParamTable<SimConfig> = ParamTable {
+    groups: &[COMMON, OWN],
     validate: SimConfig::validate,
-    rows: &[
-        ParamDef {
-            name: "robot_description_file",
-            description: "URDF file; empty: take /robot_description",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.robot.file.clone()),
-            set: |c, v| {
-                c.robot.file = value::string(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "arms",
-            description: "arms as NAME:TIP_LINK (sim/NAME_arm/contact_wrench in frame TIP_LINK)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::StringArray(c.robot.arms.clone()),
-            set: |c, v| {
-                c.robot.arms = value::strings(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "joints",
-            description: "order of joint_effort (empty: the model's joint order)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::StringArray(c.robot.joints.clone()),
-            set: |c, v| {
-                c.robot.joints = value::strings(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "sim_params_file",
-            description: "YAML with the sim: section (defaults of the rows marked so)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.sim_params_file.clone()),
-            set: |c, v| {
-                c.sim_params_file = value::string(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "scenario",
-            description: "paper case I..IV (contact, external force)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.scenario.as_str().into()),
-            set: |c, v| {
-                c.scenario = value::string(v)?
-                    .parse()
-                    .map_err(|e: ParamError| e.reason)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "mode",
-            description: "realtime (joint_states at rate_hz) | lockstep (one step per command)",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.mode.as_str().into()),
-            set: |c, v| {
-                c.mode = value::parsed::<Mode>(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "rate_hz",
-            description: "joint_states rate in real time (Hz)",
-            live: false,
-            range: Some(Range::Double { min: 1.0, max: 1e4 }),
-            from_file: false,
-            get: |c| ParameterValue::Double(c.rate_hz),
-            set: |c, v| {
-                c.rate_hz = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "command_timeout",
-            description: "hold the last effort this long (s), then zero",
-            live: false,
-            range: Some(Range::Double {
-                min: COMMAND_TIMEOUT_RANGE.0,
-                max: COMMAND_TIMEOUT_RANGE.1,
-            }),
-            from_file: false,
-            get: |c| ParameterValue::Double(c.command_timeout_s),
-            set: |c, v| {
-                c.command_timeout_s = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "noise",
-            description: "encoder noise on joint_states (amplitude, hold, seed: the sim file's)",
-            live: false,
-            range: None,
-            from_file: true,
-            get: |c| ParameterValue::Boolean(c.sim.noise.enabled),
-            set: |c, v| {
-                c.sim.noise.enabled = value::bool(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "stats_file",
-            description: "write loop statistics (JSON) here every 5 s and at exit",
-            live: false,
-            range: None,
-            from_file: false,
-            get: |c| ParameterValue::String(c.stats_file.clone()),
-            set: |c, v| {
-                c.stats_file = value::string(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "loop_period",
-            description:
-                "real time: start the world again at t = 0 every this many s of sim time (0: never)",
-            live: false,
-            range: Some(Range::Double { min: 0.0, max: 1e6 }),
-            from_file: false,
-            get: |c| ParameterValue::Double(c.loop_period_s),
-            set: |c, v| {
-                c.loop_period_s = value::f64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: "lockstep_subscribers",
-            description: "lockstep: joint_states subscribers to wait for before the first step",
-            live: false,
-            range: Some(Range::Integer { min: 0, max: 100 }),
-            from_file: false,
-            get: |c| ParameterValue::Integer(c.lockstep_subscribers),
-            set: |c, v| {
-                c.lockstep_subscribers = value::i64(v)?;
-                Ok(())
-            },
-        },
-        ParamDef {
-            name: ros2_infra::latency::PARAM,
-            description: ros2_infra::latency::DESCRIPTION,
-            live: false,
-            range: ros2_infra::latency::RANGE,
-            from_file: false,
-            get: |c| ParameterValue::Integer(c.cpu_dma_latency_us),
-            set: |c, v| {
-                c.cpu_dma_latency_us = value::i64(v)?;
-                Ok(())
-            },
-        },
-    ],
 };
 
 /// Write `json` to `file` through a temporary file and a rename, so that a reader never sees
@@ -450,16 +373,19 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = robot_description::load_model(&cfg.robot, &desc_sub).await?;
+    let model = robot_description::load_model(&cfg.common.robot, &desc_sub).await?;
     drop(desc_sub);
     let names = model.joint_names();
-    let joints = match cfg.robot.joints.as_slice() {
+    let joints = match cfg.common.robot.joints.as_slice() {
         [] => names.clone(),
         j => j.to_vec(),
     };
     let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
-    let world = World::new(model.clone(), cfg.sim.clone().with_case(cfg.scenario))
-        .map_err(|e| e.to_string())?;
+    let world = World::new(
+        model.clone(),
+        cfg.sim.clone().with_case(cfg.common.scenario),
+    )
+    .map_err(|e| e.to_string())?;
     let steps_per_publish = ((1.0 / (cfg.rate_hz * world.dt())).round() as u64).max(1);
     let dt = world.dt();
     let mut sim = SimLoop::new(
@@ -507,12 +433,12 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
     node.start_spinner().map_err(e)?;
     // Held from here (start-up checks passed) until the node exits.
-    let _latency = ros2_infra::latency::hold(cfg.cpu_dma_latency_us);
+    let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
     log::info!(
         "{} ready on domain {}: case {}, {} at {} Hz ({steps_per_publish} physics steps of {dt} s per publish)",
         node.names().fully_qualified_node_name(),
         node.domain_id(),
-        cfg.scenario,
+        cfg.common.scenario,
         if lockstep { "lockstep" } else { "real time" },
         cfg.rate_hz,
     );

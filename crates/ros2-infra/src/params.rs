@@ -639,24 +639,68 @@ pub struct ParamDef<C> {
     pub set: fn(&mut C, &ParameterValue) -> Result<(), String>,
 }
 
+impl<C> ParamDef<C> {
+    /// A startup-only row without a range, its default the program's.
+    pub const fn new(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&C) -> ParameterValue,
+        set: fn(&mut C, &ParameterValue) -> Result<(), String>,
+    ) -> ParamDef<C> {
+        ParamDef {
+            name,
+            description,
+            live: false,
+            range: None,
+            from_file: false,
+            get,
+            set,
+        }
+    }
+
+    /// The row, changeable while running.
+    pub const fn live(mut self) -> ParamDef<C> {
+        self.live = true;
+        self
+    }
+
+    /// The row, bounded by `range`.
+    pub const fn range(mut self, range: Option<Range>) -> ParamDef<C> {
+        self.range = range;
+        self
+    }
+
+    /// The row, its default from the node's parameter file.
+    pub const fn from_file(mut self) -> ParamDef<C> {
+        self.from_file = true;
+        self
+    }
+}
+
 /// A node's parameters as a table of [`ParamDef`]s over its configuration `C`, and the checks
 /// across fields of the whole configuration (`validate`, run after every change, at startup
 /// and live).
 pub struct ParamTable<C: 'static> {
-    pub rows: &'static [ParamDef<C>],
+    /// The rows, in groups (rows several nodes share, then a node's own), in order.
+    pub groups: &'static [&'static [ParamDef<C>]],
     pub validate: fn(&C) -> Result<(), String>,
 }
 
 impl<C: Clone + Send + 'static> ParamTable<C> {
+    /// Every row, in order.
+    pub fn rows(&self) -> impl Iterator<Item = &'static ParamDef<C>> + Clone {
+        self.groups.iter().flat_map(|g| g.iter())
+    }
+
     /// The row of `name`.
     pub fn row(&self, name: &str) -> Option<&'static ParamDef<C>> {
-        self.rows.iter().find(|r| r.name == name)
+        self.rows().find(|r| r.name == name)
     }
 
     /// Declarations of every row, with the values of `defaults` as their defaults.
     pub fn decls(&self, defaults: &C) -> ParamDecls {
         let mut d = ParamDecls::new();
-        for r in self.rows {
+        for r in self.rows() {
             let default = (r.get)(defaults);
             let ty = ParamType::of(&default).unwrap_or(ParamType::String);
             d = d.declare(ParamSpec {
@@ -682,7 +726,7 @@ impl<C: Clone + Send + 'static> ParamTable<C> {
         overrides: &[ParamOverride],
     ) -> Result<C, String> {
         let mut c = defaults;
-        for r in self.rows {
+        for r in self.rows() {
             let Some(v) = values.get(r.name) else {
                 continue;
             };
@@ -704,7 +748,7 @@ impl<C: Clone + Send + 'static> ParamTable<C> {
     /// came that way; a value that does not apply is skipped and reported.
     pub fn apply_live(&self, values: &ParamValues, c: &mut C) -> Vec<String> {
         let mut errors = Vec::new();
-        for r in self.rows.iter().filter(|r| r.live) {
+        for r in self.rows().filter(|r| r.live) {
             if let Some(v) = values.get(r.name) {
                 if let Err(e) = (r.set)(c, v) {
                     errors.push(format!("parameter '{}': {e}", r.name));
@@ -717,10 +761,14 @@ impl<C: Clone + Send + 'static> ParamTable<C> {
     /// The hook that checks a live change against the whole configuration: the change is
     /// applied to a copy of `current` and validated; accepted, it becomes `current`.
     pub fn live_hook(&self, current: Arc<Mutex<C>>) -> Box<LiveHook> {
-        let rows = self.rows;
+        let groups = self.groups;
         let validate = self.validate;
         Box::new(move |name: &str, value: &ParameterValue| {
-            let Some(r) = rows.iter().find(|r| r.name == name) else {
+            let Some(r) = groups
+                .iter()
+                .flat_map(|g| g.iter())
+                .find(|r| r.name == name)
+            else {
                 return Ok(()); // use_sim_time: the store's own
             };
             let mut c = lock(&current).clone();
@@ -729,51 +777,6 @@ impl<C: Clone + Send + 'static> ParamTable<C> {
             *lock(&current) = c;
             Ok(())
         })
-    }
-
-    /// The table in Markdown: parameter, type, default, range, live, description.
-    pub fn markdown(&self, defaults: &C, file_note: &str) -> String {
-        let mut out = String::from(
-            "| parameter | type | default | live | description |\n|---|---|---|---|---|\n",
-        );
-        for r in self.rows {
-            let v = (r.get)(defaults);
-            let ty = ParamType::of(&v).map_or("?".to_string(), |t| t.to_string());
-            let default = if r.from_file {
-                file_note.to_string()
-            } else {
-                markdown_value(&v)
-            };
-            let range = r.range.map_or(String::new(), |g| format!(", in {g}"));
-            out.push_str(&format!(
-                "| `{}` | {ty} | {default} | {} | {}{range} |\n",
-                r.name,
-                if r.live { "yes" } else { "no" },
-                r.description.replace('|', "\\|"),
-            ));
-        }
-        out
-    }
-
-    /// A params file for `node` (`node: ros__parameters:`) with every row's default that is
-    /// the program's own (rows whose default comes from a file are left to that file, so
-    /// that the two cannot disagree), each with its description as a comment.
-    pub fn params_file_section(&self, node: &str, defaults: &C) -> String {
-        let mut out = format!("{node}:\n  ros__parameters:\n");
-        for r in self.rows.iter().filter(|r| !r.from_file) {
-            let v = (r.get)(defaults);
-            // rcl's parser cannot read an empty array: leave empty arrays to the default.
-            if is_empty_array(&v) {
-                continue;
-            }
-            out.push_str(&format!(
-                "    # {}\n    {}: {}\n",
-                r.description,
-                r.name,
-                yaml_value(&v)
-            ));
-        }
-        out
     }
 }
 
@@ -829,54 +832,6 @@ pub mod value {
     {
         let s = string(v)?;
         s.parse::<T>().map_err(|e| e.to_string())
-    }
-}
-
-fn is_empty_array(v: &ParameterValue) -> bool {
-    match v {
-        ParameterValue::BooleanArray(a) => a.is_empty(),
-        ParameterValue::IntegerArray(a) => a.is_empty(),
-        ParameterValue::DoubleArray(a) => a.is_empty(),
-        ParameterValue::StringArray(a) => a.is_empty(),
-        _ => false,
-    }
-}
-
-/// A value in YAML flow form, as a params file holds it.
-fn yaml_value(v: &ParameterValue) -> String {
-    let d = |x: &f64| {
-        let s = format!("{x:?}");
-        if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
-            s
-        } else {
-            format!("{s}.0")
-        }
-    };
-    let q = |s: &String| format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""));
-    match v {
-        ParameterValue::Boolean(b) => b.to_string(),
-        ParameterValue::Integer(i) => i.to_string(),
-        ParameterValue::Double(x) => d(x),
-        ParameterValue::String(s) => q(s),
-        ParameterValue::BooleanArray(a) => format!("{a:?}"),
-        ParameterValue::IntegerArray(a) => format!("{a:?}"),
-        ParameterValue::DoubleArray(a) => {
-            format!("[{}]", a.iter().map(d).collect::<Vec<_>>().join(", "))
-        }
-        ParameterValue::StringArray(a) => {
-            format!("[{}]", a.iter().map(q).collect::<Vec<_>>().join(", "))
-        }
-        ParameterValue::NotSet | ParameterValue::ByteArray(_) => "~".into(),
-    }
-}
-
-/// A value as a Markdown cell.
-fn markdown_value(v: &ParameterValue) -> String {
-    match v {
-        ParameterValue::String(s) if s.is_empty() => "(empty)".into(),
-        ParameterValue::String(s) => format!("`{s}`"),
-        ParameterValue::StringArray(a) if a.is_empty() => "`[]`".into(),
-        other => format!("`{}`", yaml_value(other).replace('"', "")),
     }
 }
 

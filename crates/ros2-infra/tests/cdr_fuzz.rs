@@ -16,25 +16,20 @@ use ros2_infra::msgs::{
 
 const SEED: u64 = 0x5eed_2024_f022_1e55;
 
+/// `cases` (times `FUZZ_SCALE`), from the fixed seed unless `PROPTEST_RNG_SEED` is set.
 fn config(cases: u32) -> ProptestConfig {
+    let scale: u32 = std::env::var("FUZZ_SCALE").map_or(1, |s| s.parse().unwrap_or(1));
+    let explore = std::env::var_os("PROPTEST_RNG_SEED").is_some();
     let base = ProptestConfig::default();
-    let scale = std::env::var("FUZZ_SCALE")
-        .ok()
-        .and_then(|s| s.parse::<u32>().ok())
-        .unwrap_or(1)
-        .max(1);
     ProptestConfig {
-        cases: cases * scale,
+        cases: cases * scale.max(1),
         failure_persistence: None,
         rng_algorithm: RngAlgorithm::ChaCha,
-        // An explicit PROPTEST_RNG_SEED wins (to explore); otherwise the fixed seed.
-        rng_seed: if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+        rng_seed: if explore {
             base.rng_seed
         } else {
             RngSeed::Fixed(SEED)
         },
-        max_shrink_time: 30_000,
-        max_shrink_iters: 4096,
         ..base
     }
 }
