@@ -1,13 +1,14 @@
 """Fixtures for ROS 2 interop tests: our Rust nodes against rclpy (Fast DDS).
 
 Isolation and safety:
-- every test gets its own ROS_DOMAIN_ID in 1..100, reserved with a lock file
-  so parallel pytest runs (or xdist workers) on this machine never share one;
+- every test leases its own ROS_DOMAIN_ID in 1..100 with a lock file, so that parallel
+  pytest runs (or xdist workers) on this machine never share one; the Rust tests take the
+  same locks (ros2_infra::context::lease_domain);
 - all DDS traffic stays on loopback: rclpy via ROS_AUTOMATIC_DISCOVERY_RANGE=
   LOCALHOST (no multicast, unicast localhost initial peers) plus a Fast DDS
   profile (fastdds_loopback.xml: UDPv4 transport whitelisting 127.0.0.1),
-  our nodes via the same variable (see src/ros/context.rs).
-  `test_traffic_stays_on_loopback` checks the NIC counters;
+  our nodes via the same variable (see crates/ros2-infra/src/context.rs).
+  `test_traffic_stays_on_loopback` checks this host's multicast and socket tables;
 - Rust processes are always stopped (SIGINT, then SIGKILL after a timeout),
   even when a test fails.
 
@@ -330,14 +331,3 @@ def param_client(peer):
 
 # --------------------------------------------------------------------------
 # Loopback accounting
-
-
-def non_loopback_tx_packets() -> int:
-    """Packets sent on all non-loopback interfaces since boot (/proc/net/dev)."""
-    total = 0
-    for line in Path("/proc/net/dev").read_text().splitlines()[2:]:
-        iface, data = line.split(":", 1)
-        if iface.strip() == "lo":
-            continue
-        total += int(data.split()[9])
-    return total

@@ -4,8 +4,12 @@ Written against a generic "Rust node under test" so the same checks can be
 pointed at the controller and simulator nodes later.
 """
 
+import os
 import signal
+import socket
 import time
+
+from pathlib import Path
 
 import pytest
 from geometry_msgs.msg import WrenchStamped
@@ -16,7 +20,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from conftest import non_loopback_tx_packets
 
 PROBE = "ros_probe"
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -196,18 +199,48 @@ def test_sigterm_also_exits_zero(probe):
     assert probe.wait_exit(timeout=10) == 0, probe.stderr()
 
 
-def test_traffic_stays_on_loopback(probe, peer):
-    """Both stacks exchange data for a few seconds without touching other NICs.
+def rtps_multicast_devices() -> set[str]:
+    """Devices on which some socket of this host has joined RTPS's discovery multicast group
+    239.255.0.1 (/proc/net/igmp: groups in hex, in the host's byte order)."""
+    group = socket.inet_aton("239.255.0.1")[::-1].hex().upper()
+    devices, device = set(), None
+    for line in Path("/proc/net/igmp").read_text().splitlines()[1:]:
+        if not line.startswith("\t"):
+            device = line.split()[1]
+        elif line.split()[0] == group:
+            devices.add(device)
+    return devices
 
-    Background traffic from unrelated processes is tolerated up to a few
-    packets; a DDS leak would send hundreds (discovery + 4 topics at 20 Hz).
-    """
-    before = non_loopback_tx_packets()
+
+def udp_bindings(pid: int) -> set[str]:
+    """The local IPv4 addresses the UDP sockets of process `pid` are bound to."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            link = os.readlink(fd)
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    out = set()
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        c = line.split()
+        if c[9] in inodes:
+            out.add(socket.inet_ntoa(bytes.fromhex(c[1].split(":")[0])[::-1]))
+    return out
+
+
+def test_traffic_stays_on_loopback(probe, peer):
+    """With the discovery range LOCALHOST our participant stays off the other NICs: while both
+    stacks exchange data it has joined the RTPS discovery group on no device but loopback
+    (`lo` has no multicast: on none at all), and none of its sockets is bound to a non-loopback
+    address; the locators it announces are then the loopback ones only. (Judged on this host's
+    own tables, not by counting packets on the NICs, which other processes send too.)"""
     got = peer.wait_for_messages(WrenchStamped, "/wrench", n=20, timeout=15)
-    peer.spin_for(2.0)
-    sent = non_loopback_tx_packets() - before
     assert len(got) >= 20
-    assert sent <= 10, f"{sent} packets left on non-loopback interfaces"
+    assert rtps_multicast_devices() <= {"lo"}, rtps_multicast_devices()
+    bound = udp_bindings(probe.pid)
+    assert bound and bound <= {"0.0.0.0", "127.0.0.1"}, bound
 
 
 def test_two_probes_on_one_domain_see_each_other(spawn_rust, peer):
