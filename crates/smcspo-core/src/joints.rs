@@ -13,6 +13,36 @@ pub struct NamedSample<'a> {
     pub effort: &'a [f64],
 }
 
+/// A joint sample that owns its arrays (a message's fields): for tools and tests that build
+/// samples; [`OwnedSample::view`] gives the [`NamedSample`] the mapping takes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OwnedSample {
+    pub names: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+impl OwnedSample {
+    /// Names and positions, no velocity or effort.
+    pub fn new(names: &[String], position: &[f64]) -> OwnedSample {
+        OwnedSample {
+            names: names.to_vec(),
+            position: position.to_vec(),
+            ..Default::default()
+        }
+    }
+
+    pub fn view(&self) -> NamedSample<'_> {
+        NamedSample {
+            names: &self.names,
+            position: &self.position,
+            velocity: &self.velocity,
+            effort: &self.effort,
+        }
+    }
+}
+
 /// Why a joint sample (a `joint_states` message) was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum JointStateError {
@@ -248,32 +278,11 @@ mod tests {
         ["a", "b", "c"].iter().map(|s| s.to_string()).collect()
     }
 
-    /// An owned joint sample, as a message would carry it.
-    #[derive(Clone, Default)]
-    struct Msg {
-        name: Vec<String>,
-        position: Vec<f64>,
-        velocity: Vec<f64>,
-        effort: Vec<f64>,
-    }
-
-    impl Msg {
-        fn v(&self) -> NamedSample<'_> {
-            NamedSample {
-                names: &self.name,
-                position: &self.position,
-                velocity: &self.velocity,
-                effort: &self.effort,
-            }
-        }
-    }
+    type Msg = OwnedSample;
 
     fn msg(n: &[&str], p: &[f64]) -> Msg {
-        Msg {
-            name: n.iter().map(|s| s.to_string()).collect(),
-            position: p.to_vec(),
-            ..Default::default()
-        }
+        let names: Vec<String> = n.iter().map(|s| s.to_string()).collect();
+        OwnedSample::new(&names, p)
     }
 
     #[test]
@@ -281,14 +290,14 @@ mod tests {
         let mut ji = JointInput::new(names());
         let mut out = [0.0; 3];
         ji.positions(
-            &msg(&["x", "c", "a", "b"], &[9.0, 3.0, 1.0, 2.0]).v(),
+            &msg(&["x", "c", "a", "b"], &[9.0, 3.0, 1.0, 2.0]).view(),
             &mut out,
         )
         .unwrap();
         assert_eq!(out, [1.0, 2.0, 3.0]);
         // the same layout again uses the cached order
         ji.positions(
-            &msg(&["x", "c", "a", "b"], &[9.0, 6.0, 4.0, 5.0]).v(),
+            &msg(&["x", "c", "a", "b"], &[9.0, 6.0, 4.0, 5.0]).view(),
             &mut out,
         )
         .unwrap();
@@ -310,29 +319,29 @@ mod tests {
             ),
         ];
         for (m, want) in cases {
-            let e = ji.positions(&m.v(), &mut out).unwrap_err().to_string();
+            let e = ji.positions(&m.view(), &mut out).unwrap_err().to_string();
             assert!(e.contains(want), "{e} vs {want}");
             assert_eq!(out, [7.0; 3], "state untouched");
         }
         let mut m = msg(&["a", "b", "c"], &[1.0, 2.0, 3.0]);
         m.velocity = vec![0.0, f64::INFINITY, 0.0];
         assert!(ji
-            .positions(&m.v(), &mut out)
+            .positions(&m.view(), &mut out)
             .unwrap_err()
             .to_string()
             .contains("velocity"));
         m.velocity = vec![0.0];
-        assert!(ji.positions(&m.v(), &mut out).is_err());
+        assert!(ji.positions(&m.view(), &mut out).is_err());
         m.velocity.clear();
-        ji.positions(&m.v(), &mut out).unwrap();
+        ji.positions(&m.view(), &mut out).unwrap();
         // Velocities and efforts of an accepted message, in model order.
         let mut m = msg(&["c", "a", "b"], &[3.0, 1.0, 2.0]);
         m.velocity = vec![30.0, 10.0, 20.0];
-        ji.positions(&m.v(), &mut out).unwrap();
+        ji.positions(&m.view(), &mut out).unwrap();
         let mut v = [0.0; 3];
-        assert!(ji.velocities(&m.v(), &mut v));
+        assert!(ji.velocities(&m.view(), &mut v));
         assert_eq!(v, [10.0, 20.0, 30.0]);
-        assert!(!ji.efforts(&m.v(), &mut v), "no efforts in the message");
+        assert!(!ji.efforts(&m.view(), &mut v), "no efforts in the message");
         assert_eq!(v, [10.0, 20.0, 30.0]);
     }
 
@@ -366,7 +375,7 @@ mod tests {
         }
         let mut keys: Vec<&str> = bad
             .iter()
-            .map(|m| ji.positions(&m.v(), &mut out).unwrap_err().kind())
+            .map(|m| ji.positions(&m.view(), &mut out).unwrap_err().kind())
             .collect();
         let n = keys.len();
         keys.sort_unstable();

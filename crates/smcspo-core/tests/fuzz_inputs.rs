@@ -24,7 +24,7 @@ use std::sync::OnceLock;
 
 use smcspo_core::control::estimator::EstimatorKind;
 use smcspo_core::control::{Controller, Decoupling};
-use smcspo_core::joints::{command_to_model, joint_order, JointInput, NamedSample};
+use smcspo_core::joints::{command_to_model, joint_order, JointInput, OwnedSample};
 use smcspo_core::model::{self, ChainData, Model, ModelError};
 use smcspo_core::params::Case;
 use smcspo_core::scenario;
@@ -838,24 +838,7 @@ fn msg_spec() -> impl Strategy<Value = MsgSpec> {
 }
 
 /// A joint sample as a message carries it.
-#[derive(Clone, Debug, Default)]
-struct JointState {
-    name: Vec<String>,
-    position: Vec<f64>,
-    velocity: Vec<f64>,
-    effort: Vec<f64>,
-}
-
-impl JointState {
-    fn view(&self) -> NamedSample<'_> {
-        NamedSample {
-            names: &self.name,
-            position: &self.position,
-            velocity: &self.velocity,
-            effort: &self.effort,
-        }
-    }
-}
+type JointState = OwnedSample;
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
@@ -874,13 +857,13 @@ fn make_msg(layouts: &[Vec<String>], s: &MsgSpec) -> JointState {
         position: arr(s.lens[0]),
         velocity: arr(s.lens[1]),
         effort: arr(s.lens[2]),
-        name,
+        names: name,
     }
 }
 
 /// What `positions` must do, worked out independently: `Some(out)` to accept.
 fn oracle(model: &[String], m: &JointState) -> Option<Vec<f64>> {
-    let n = m.name.len();
+    let n = m.names.len();
     if n == 0 || m.position.len() != n {
         return None;
     }
@@ -890,14 +873,14 @@ fn oracle(model: &[String], m: &JointState) -> Option<Vec<f64>> {
     {
         return None;
     }
-    for (i, a) in m.name.iter().enumerate() {
-        if m.name[i + 1..].contains(a) {
+    for (i, a) in m.names.iter().enumerate() {
+        if m.names[i + 1..].contains(a) {
             return None;
         }
     }
     let mut out = Vec::new();
     for want in model {
-        let i = m.name.iter().position(|x| x == want)?;
+        let i = m.names.iter().position(|x| x == want)?;
         let fin = |v: &Vec<f64>| v.get(i).is_none_or(|x| x.is_finite());
         if !m.position[i].is_finite() || !fin(&m.velocity) || !fin(&m.effort) {
             return None;

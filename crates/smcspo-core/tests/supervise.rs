@@ -9,7 +9,7 @@
 //! that ψ̂ and the commands change from message to message).
 
 use smcspo_core::control::Controller;
-use smcspo_core::joints::{command_to_model, joint_order, JointInput, NamedSample};
+use smcspo_core::joints::{command_to_model, joint_order, JointInput, OwnedSample};
 use smcspo_core::model::{self, ChainData};
 use smcspo_core::params::Case;
 use smcspo_core::scenario;
@@ -62,31 +62,18 @@ fn gravity_at_home() -> Vec<f64> {
     out
 }
 
-/// A `joint_states` message as a peer sends it.
+/// A `joint_states` message as a peer sends it: the sample and its stamp.
 #[derive(Clone, Debug, Default)]
 struct Msg {
-    name: Vec<String>,
-    position: Vec<f64>,
-    velocity: Vec<f64>,
-    effort: Vec<f64>,
+    sample: OwnedSample,
     stamp: f64,
 }
 
 impl Msg {
     fn new(names: &[String], position: &[f64], stamp: f64) -> Msg {
         Msg {
-            name: names.to_vec(),
-            position: position.to_vec(),
+            sample: OwnedSample::new(names, position),
             stamp,
-            ..Default::default()
-        }
-    }
-    fn view(&self) -> NamedSample<'_> {
-        NamedSample {
-            names: &self.name,
-            position: &self.position,
-            velocity: &self.velocity,
-            effort: &self.effort,
         }
     }
 }
@@ -123,7 +110,7 @@ impl Node {
 
     /// One message at `now`: `Ok(answer)` when a command goes out, `Err(reason)` when refused.
     fn message(&mut self, now: f64, m: &Msg) -> Result<Vec<f64>, String> {
-        let v = m.view();
+        let v = m.sample.view();
         self.input
             .positions(&v, &mut self.q)
             .map_err(|e| e.to_string())?;
@@ -202,45 +189,45 @@ fn malformed(names: &[String], pos: &[f64], last: f64) -> Vec<(&'static str, Msg
     vec![
         (
             "NaN position",
-            with(&|m| m.position[at("left_joint_1")] = f64::NAN),
+            with(&|m| m.sample.position[at("left_joint_1")] = f64::NAN),
             "position of joint 'left_joint_1' is not finite (NaN)",
         ),
         (
             "inf position",
-            with(&|m| m.position[at("right_joint_3")] = f64::INFINITY),
+            with(&|m| m.sample.position[at("right_joint_3")] = f64::INFINITY),
             "position of joint 'right_joint_3' is not finite (inf)",
         ),
         (
             "-inf velocity",
             with(&|m| {
-                m.velocity = vec![0.0; n];
-                m.velocity[at("left_joint_1")] = f64::NEG_INFINITY;
+                m.sample.velocity = vec![0.0; n];
+                m.sample.velocity[at("left_joint_1")] = f64::NEG_INFINITY;
             }),
             "velocity of joint 'left_joint_1' is not finite (-inf)",
         ),
         (
             "NaN effort",
             with(&|m| {
-                m.effort = vec![0.0; n];
-                m.effort[at("right_joint_3")] = f64::NAN;
+                m.sample.effort = vec![0.0; n];
+                m.sample.effort[at("right_joint_3")] = f64::NAN;
             }),
             "effort of joint 'right_joint_3' is not finite (NaN)",
         ),
         (
             "short position",
             with(&|m| {
-                m.position.pop();
+                m.sample.position.pop();
             }),
             "position has 6 values for 7 names",
         ),
         (
             "long velocity",
-            with(&|m| m.velocity = vec![0.0; n + 1]),
+            with(&|m| m.sample.velocity = vec![0.0; n + 1]),
             "velocity has 8 values for 7 names",
         ),
         (
             "short effort",
-            with(&|m| m.effort = vec![0.0; 2]),
+            with(&|m| m.sample.effort = vec![0.0; 2]),
             "effort has 2 values for 7 names",
         ),
         (
@@ -259,7 +246,7 @@ fn malformed(names: &[String], pos: &[f64], last: f64) -> Vec<(&'static str, Msg
         ),
         (
             "duplicate name",
-            with(&|m| m.name[at(OTHER)] = "left_joint_2".into()),
+            with(&|m| m.sample.names[at(OTHER)] = "left_joint_2".into()),
             "joint 'left_joint_2' appears more than once",
         ),
         (
