@@ -88,15 +88,21 @@ mod tests {
     async fn ticks_keep_the_schedule() {
         let period = Duration::from_millis(2);
         let mut t = Ticker::start(period).unwrap();
-        let first = t.tick().await;
-        let mut last = first;
+        let mut prev = t.tick().await;
         for _ in 0..20 {
-            last = t.tick().await;
+            let next = t.tick().await;
+            // Scheduled times, not wake-up times: the next tick is one period after the last
+            // (to rounding), or, after a stall of more than a period (a loaded machine), the
+            // schedule starts again from then: never a burst of late ticks closer than a
+            // period.
+            let d = (next - prev).as_secs_f64() / period.as_secs_f64();
+            assert!(d > 1.0 - 1e-6, "ticks {d} periods apart");
+            assert!(
+                d >= 2.0 - 1e-6 || (d - 1.0).abs() < 1e-6,
+                "off the schedule: {d}"
+            );
+            prev = next;
         }
-        // Scheduled times, not wake-up times: exactly 20 periods apart unless a tick was
-        // skipped (only on a stalled machine, which this test then tolerates).
-        let n = (last - first).as_secs_f64() / period.as_secs_f64();
-        assert!((n - n.round()).abs() < 1e-6 && n.round() >= 20.0, "{n}");
         drop(t); // joins the thread
     }
 }
