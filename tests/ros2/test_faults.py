@@ -167,6 +167,15 @@ def lockstep(peer, pub, names, pos, n: int, efforts, hook=None, ignore=lambda k,
         answers.append(send_and_wait_answer(peer, pub, joint_state(names, pos, ns=ns), efforts,
                                             f"valid joint_states #{k}",
                                             lambda e, k=k: ignore(k, e)))
+        if k == 0:
+            # A stream may start while the controller is stale (after the previous run), and
+            # a tick's safe command may then come after this message went out and be taken for
+            # its answer. Once the controller has the message it is fresh and sends nothing
+            # more until the next one (state_timeout is longer than this wait): the answer is
+            # the last effort after the send.
+            peer.spin_for(0.1)
+            answers[0] = [e for t, e in efforts
+                          if t >= LAST_SENT[0] and not ignore(0, e)][-1]
         if hook is not None:
             hook(k, ns, answers)
     return answers
