@@ -522,7 +522,15 @@ def test_reset_services_answer_success(start_nodes, peer):
     t0 = float(re.search(r"joint_states stamps restarted at (\S+) s", err).group(1))
 
     def restarted():
-        return [d for d in desired[n_desired:] if t0 <= secs(d.header.stamp) < before]
+        # From the restarted run's first state on, in arrival order: desired states of the old
+        # run (the controller's ~/reset restarted its reference there too) can still arrive
+        # after the simulator's reset on a loaded machine, with stamps in the same range, but
+        # never after the new run's (one writer, in order).
+        new = desired[n_desired:]
+        start = next((i for i, d in enumerate(new) if t0 <= secs(d.header.stamp) < t0 + 0.01),
+                     None)
+        return [] if start is None else [d for d in new[start:]
+                                         if t0 <= secs(d.header.stamp) < before]
 
     def rise(t):
         x = (t - t0) / 1.12
