@@ -131,7 +131,9 @@ fn check_model(m: &Model, q: &[f64], v: &[f64], tau: &[f64]) -> Result<(), TestC
         );
         for (j, b) in chain.joints.iter().zip(&chain.bodies) {
             prop_assert!(
-                b.mass.is_finite() && b.mass > 0.0,
+                // A massless body between two joints is valid; the loader checks that the mass
+                // matrix is positive-definite instead.
+                b.mass.is_finite() && b.mass >= 0.0,
                 "joint {}: body mass {}",
                 j.name,
                 b.mass

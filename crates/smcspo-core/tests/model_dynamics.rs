@@ -400,7 +400,7 @@ fn loading_errors_name_file_element_and_reason() {
 
     let npd = load_err(&one_link("revolute", "1", "-0.01"), &[("arm", "l1")]);
     assert!(
-        npd.contains("link 'l1'") && npd.contains("positive-definite"),
+        npd.contains("link 'l1'") && npd.contains("positive semi-definite"),
         "{npd}"
     );
 

@@ -81,6 +81,10 @@ enum Command {
         /// Arms as NAME:TIP_LINK pairs, comma-separated.
         #[arg(long, default_value = "left:left_ee,right:right_ee")]
         arms: String,
+        /// Positions of locked joints (moving joints on no arm's path: fingers, a head), as
+        /// NAME=VALUE pairs, comma-separated (rad or m; default 0 clamped into the limits).
+        #[arg(long, allow_hyphen_values = true)]
+        locked: Option<String>,
         /// Print one JSON object (the only output format).
         #[arg(long)]
         json: bool,
@@ -141,9 +145,10 @@ fn run(cmd: Command) -> Result<(), String> {
             q,
             v,
             arms,
+            locked,
             json: _,
         } => {
-            let out = model_json(&urdf, &arms, q.as_deref(), v.as_deref())?;
+            let out = model_json(&urdf, &arms, locked.as_deref(), q.as_deref(), v.as_deref())?;
             println!("{out}");
             Ok(())
         }
@@ -258,6 +263,8 @@ pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
 #[derive(Serialize)]
 struct ModelJson {
     arms: Vec<ArmJson>,
+    /// Every locked joint and the position it is held at.
+    locked: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Serialize)]
@@ -295,26 +302,51 @@ fn parse_vector(what: &str, s: Option<&str>, n: usize) -> Result<Vec<f64>, Strin
     Ok(v)
 }
 
+/// `NAME:TIP,NAME:TIP` of `--arms`.
+pub fn parse_arms(arms: &str) -> Result<Vec<(String, String)>, String> {
+    arms.split(',')
+        .map(|p| {
+            p.split_once(':')
+                .map(|(a, b)| (a.trim().to_string(), b.trim().to_string()))
+                .filter(|(a, b)| !a.is_empty() && !b.is_empty())
+                .ok_or_else(|| format!("--arms: '{p}' is not NAME:TIP_LINK"))
+        })
+        .collect()
+}
+
+/// `NAME=VALUE,NAME=VALUE` of `--locked`, applied to `m`.
+fn apply_locked(m: &mut model::Model, locked: &str) -> Result<(), String> {
+    for p in locked.split(',').filter(|p| !p.trim().is_empty()) {
+        let (name, value) = p
+            .split_once('=')
+            .ok_or_else(|| format!("--locked: '{p}' is not NAME=VALUE"))?;
+        let value: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("--locked: '{}' is not a number", value.trim()))?;
+        m.set_locked(name.trim(), value)
+            .map_err(|e| format!("--locked: {e}"))?;
+    }
+    Ok(())
+}
+
 /// The JSON of `smcspo model`.
 pub fn model_json(
     urdf: &Path,
     arms: &str,
+    locked: Option<&str>,
     q: Option<&str>,
     v: Option<&str>,
 ) -> Result<String, String> {
-    let pairs: Vec<(String, String)> = arms
-        .split(',')
-        .map(|p| {
-            p.split_once(':')
-                .map(|(a, b)| (a.trim().to_string(), b.trim().to_string()))
-                .ok_or_else(|| format!("--arms: '{p}' is not NAME:TIP_LINK"))
-        })
-        .collect::<Result<_, _>>()?;
+    let pairs = parse_arms(arms)?;
     let spec: Vec<(&str, &str)> = pairs
         .iter()
         .map(|(a, b)| (a.as_str(), b.as_str()))
         .collect();
-    let m = model::load_file(urdf, &spec, model::GRAVITY).map_err(|e| e.to_string())?;
+    let mut m = model::load_file(urdf, &spec, model::GRAVITY).map_err(|e| e.to_string())?;
+    if let Some(l) = locked {
+        apply_locked(&mut m, l)?;
+    }
     let n = m.nv();
     let q = parse_vector("q", q, n)?;
     let v = parse_vector("v", v, n)?;
@@ -344,5 +376,10 @@ pub fn model_json(
         });
         o += k;
     }
-    serde_json::to_string(&ModelJson { arms }).map_err(|e| e.to_string())
+    let locked = m
+        .locked
+        .iter()
+        .map(|l| (l.name.clone(), l.position))
+        .collect();
+    serde_json::to_string(&ModelJson { arms, locked }).map_err(|e| e.to_string())
 }

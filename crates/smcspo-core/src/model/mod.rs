@@ -12,7 +12,7 @@ pub mod urdf;
 mod wrench;
 
 pub use algorithms::*;
-pub use urdf::{build, load_file, ArmSpec};
+pub use urdf::{build, load_file, ArmSpec, INERTIA_RTOL};
 pub use wrench::{LinkFrame, WorldFrame, Wrench};
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Unit, Vector3, Vector6};
@@ -118,8 +118,13 @@ pub struct Chain {
     pub root_link: String,
     pub tip_link: String,
     pub joints: Vec<Joint>,
-    /// Inertia of each moving body (with its fixed children merged) in the body frame.
+    /// Inertia of each moving body (with its fixed children and its locked branches at their
+    /// current positions merged) in the body frame.
     pub bodies: Vec<Inertia>,
+    /// The same without the locked branches.
+    pub(crate) rigid: Vec<Inertia>,
+    /// Locked joints carried by this arm's bodies, parents before children.
+    pub(crate) branches: Vec<Branch>,
     /// Pose of the tip link (the end-effector frame) in the last moving body's frame.
     pub tip: Pose,
     /// Gravity in the world frame (the model's, copied so that algorithms need only the chain).
@@ -134,6 +139,81 @@ impl Chain {
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
         self.joints.iter().map(|j| j.name.as_str())
     }
+
+    /// Place the locked branches at `locked`'s positions and merge them into `bodies`.
+    fn update_branches(&mut self, locked: &[LockedJoint]) {
+        self.bodies.copy_from_slice(&self.rigid);
+        for i in 0..self.branches.len() {
+            let b = &self.branches[i];
+            let parent = b.parent.map_or(Pose::IDENTITY, |p| self.branches[p].pose);
+            let pose = parent.compose(&b.joint.body_pose(locked[b.locked].position));
+            let body = b.body;
+            let add = b.inertia.transformed(&pose);
+            self.branches[i].pose = pose;
+            self.bodies[body] = self.bodies[body].add(&add);
+        }
+    }
+}
+
+/// A moving joint on no arm's path (a finger, a gripper below the tip, a head), held at
+/// `position`: what it carries moves with the body it hangs off.
+#[derive(Clone, Debug)]
+pub struct LockedJoint {
+    pub name: String,
+    pub limits: Limits,
+    /// rad or m. 0 clamped into the limits until set ([`Model::set_locked`]).
+    pub position: f64,
+    /// A `<mimic>` joint follows its leader: `q = multiplier · q_leader + offset`.
+    pub mimic: Option<Mimic>,
+    /// The arm whose body carries it; `None`: it hangs off the part fixed to the world and
+    /// changes no arm's dynamics.
+    pub arm: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mimic {
+    /// Index of the leader in [`Model::locked`].
+    pub leader: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// The subtree below a locked joint, as a rigid body in the frame of the body carrying it.
+#[derive(Clone, Debug)]
+pub(crate) struct Branch {
+    /// Index of the carrying body in its chain (0 for the world part).
+    pub(crate) body: usize,
+    /// The branch this one hangs off (`None`: the body itself).
+    pub(crate) parent: Option<usize>,
+    /// Index in [`Model::locked`].
+    pub(crate) locked: usize,
+    /// The locked joint, placed in the parent's frame.
+    pub(crate) joint: Joint,
+    /// The child link and its fixed descendants, in the child frame.
+    pub(crate) inertia: Inertia,
+    /// Current pose of the child frame in the carrying body's frame (the world's for the world
+    /// part).
+    pub(crate) pose: Pose,
+}
+
+/// What carries a link's frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Attach {
+    /// The part fixed to the world (the root and what hangs off it before any arm's joint).
+    World,
+    /// Moving body `body` of arm `arm`.
+    Body { arm: usize, body: usize },
+}
+
+/// Where a link of the URDF is.
+#[derive(Clone, Debug)]
+pub struct LinkInfo {
+    pub name: String,
+    pub attach: Attach,
+    /// Below a locked joint: that branch (of the arm, or of the world part).
+    pub(crate) branch: Option<usize>,
+    /// Pose of the link frame in the carrier's frame (the branch's child frame if `branch`).
+    pub(crate) offset: Pose,
 }
 
 /// The whole robot: the arms and gravity. Immutable once built.
@@ -145,6 +225,12 @@ pub struct Model {
     pub chains: Vec<Chain>,
     /// Gravity in the world frame.
     pub gravity: Vector3<f64>,
+    /// Every moving joint on no arm's path, in tree order (depth first from the root).
+    pub locked: Vec<LockedJoint>,
+    /// Locked branches of the part fixed to the world.
+    pub(crate) world_branches: Vec<Branch>,
+    /// Every link of the URDF.
+    pub(crate) links: Vec<LinkInfo>,
 }
 
 impl Model {
@@ -166,6 +252,86 @@ impl Model {
         self.chains.iter().position(|c| c.name == name)
     }
 
+    /// Index of the locked joint named `name`.
+    pub fn locked_index(&self, name: &str) -> Option<usize> {
+        self.locked.iter().position(|l| l.name == name)
+    }
+
+    /// Hold locked joint `name` at `q` (clamped into its limits; its mimic followers follow) and
+    /// merge the branches again. Returns the position used. A follower cannot be set: its
+    /// leader is.
+    pub fn set_locked(&mut self, name: &str, q: f64) -> Result<f64, LockError> {
+        let i = self
+            .locked_index(name)
+            .ok_or_else(|| LockError::Unknown(name.to_string()))?;
+        self.set_locked_at(i, q)
+    }
+
+    /// [`Model::set_locked`] by index in [`Model::locked`].
+    pub fn set_locked_at(&mut self, i: usize, q: f64) -> Result<f64, LockError> {
+        let l = &self.locked[i];
+        if let Some(m) = l.mimic {
+            return Err(LockError::Follower {
+                joint: l.name.clone(),
+                leader: self.locked[m.leader].name.clone(),
+            });
+        }
+        if !q.is_finite() {
+            return Err(LockError::NonFinite {
+                joint: l.name.clone(),
+                value: q,
+            });
+        }
+        let q = q.clamp(l.limits.lower, l.limits.upper);
+        self.locked[i].position = q;
+        self.update_locked();
+        Ok(q)
+    }
+
+    /// Followers to their leaders' positions, then every branch re-merged.
+    pub(crate) fn update_locked(&mut self) {
+        for i in 0..self.locked.len() {
+            // Resolve to the root leader (loops are refused at load).
+            let (mut k, mut scale, mut add) = (i, 1.0, 0.0);
+            while let Some(m) = self.locked[k].mimic {
+                add += scale * m.offset;
+                scale *= m.multiplier;
+                k = m.leader;
+            }
+            if k != i {
+                self.locked[i].position = scale * self.locked[k].position + add;
+            }
+        }
+        for c in &mut self.chains {
+            c.update_branches(&self.locked);
+        }
+        for i in 0..self.world_branches.len() {
+            let b = &self.world_branches[i];
+            let parent = b
+                .parent
+                .map_or(Pose::IDENTITY, |p| self.world_branches[p].pose);
+            let pose = parent.compose(&b.joint.body_pose(self.locked[b.locked].position));
+            self.world_branches[i].pose = pose;
+        }
+    }
+
+    /// The link named `name`: what carries it and its pose in the carrier's frame (the body's,
+    /// or the world's), with the locked joints at their current positions.
+    pub fn link_placement(&self, name: &str) -> Option<(Attach, Pose)> {
+        let l = self.links.iter().find(|l| l.name == name)?;
+        let base = match (l.branch, l.attach) {
+            (None, _) => Pose::IDENTITY,
+            (Some(b), Attach::World) => self.world_branches[b].pose,
+            (Some(b), Attach::Body { arm, .. }) => self.chains[arm].branches[b].pose,
+        };
+        Some((l.attach, base.compose(&l.offset)))
+    }
+
+    /// Names of every link of the URDF, in tree order from the root.
+    pub fn link_names(&self) -> impl Iterator<Item = &str> {
+        self.links.iter().map(|l| l.name.as_str())
+    }
+
     /// A fresh workspace per chain.
     pub fn new_data(&self) -> Vec<ChainData> {
         self.chains.iter().map(ChainData::new).collect()
@@ -185,6 +351,17 @@ pub enum ModelError {
         element: String,
         reason: String,
     },
+}
+
+/// Errors in setting a locked joint's position.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LockError {
+    #[error("'{0}' is not a locked joint of the model (a moving joint on no arm's path)")]
+    Unknown(String),
+    #[error("'{joint}' follows '{leader}' (<mimic>): set '{leader}' instead")]
+    Follower { joint: String, leader: String },
+    #[error("position {value} for locked joint '{joint}' is not finite")]
+    NonFinite { joint: String, value: f64 },
 }
 
 /// Reusable workspace of one chain: every buffer the algorithms need, allocated once.

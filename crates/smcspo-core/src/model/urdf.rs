@@ -1,12 +1,19 @@
 //! URDF → [`Model`]: each arm is the serial chain from the URDF's root link to a named tip link.
 //!
-//! Fixed joints are folded away: a fixed child's inertia is merged into the moving body that
-//! carries it, and fixed placements are composed into the next joint's placement (or into the
-//! tip frame). Links before the first moving joint are attached to the world and do not move.
+//! The whole tree is walked once from the root. Fixed joints are folded away: a fixed child's
+//! inertia is merged into the body that carries it, and fixed placements are composed into the
+//! next joint's placement (or into the tip frame). Links before an arm's first moving joint are
+//! the part fixed to the world. A moving joint on no arm's path (a finger, a gripper below the
+//! tip, a head) is *locked* ([`LockedJoint`]): held at a position, its subtree carried by the body
+//! it hangs off, so that M, h, g and J are those of the arm with that joint locked (Pinocchio's
+//! `buildReducedModel`); a `<mimic>` joint follows its leader.
 
 use super::spatial::{Inertia, Pose};
-use super::{Chain, Joint, JointKind, Limits, Model, ModelError};
-use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+use super::{
+    Attach, Branch, Chain, Joint, JointKind, Limits, LinkInfo, LockedJoint, Mimic, Model,
+    ModelError,
+};
+use nalgebra::{Cholesky, Matrix3, SymmetricEigen, Unit, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -25,6 +32,21 @@ pub fn load_file(
         reason: e.to_string(),
     })?;
     build(&file, &text, arms, gravity)
+}
+
+/// Where a link's frame is carried while walking the tree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Carrier {
+    World,
+    Body {
+        arm: usize,
+        body: usize,
+    },
+    /// The child frame of a locked joint: `arm` `None` for the world part.
+    Branch {
+        arm: Option<usize>,
+        branch: usize,
+    },
 }
 
 /// Build a model from URDF text; `file` names the source in errors.
@@ -73,226 +95,439 @@ pub fn build(
     for j in &robot.joints {
         children.entry(j.parent.link.as_str()).or_default().push(j);
     }
-    let mut chains = Vec::with_capacity(arms.len());
-    for (arm, tip) in arms {
+    // Each arm's path from its root, and which arm each path joint belongs to.
+    let mut on_path: HashMap<&str, usize> = HashMap::new();
+    let mut roots: Vec<String> = Vec::new();
+    for (k, (arm, tip)) in arms.iter().enumerate() {
+        if let Some((other, _)) = arms[..k].iter().find(|(a, _)| a == arm) {
+            return Err(err(
+                format!("arm '{arm}'"),
+                format!("is given twice (also as '{other}')"),
+            ));
+        }
         if !links.contains_key(tip) {
             return Err(err(
                 format!("arm '{arm}'"),
                 format!("tip link '{tip}' is not a link of robot '{}'", robot.name),
             ));
         }
-        // Walk from the tip to the root, then reverse.
-        let mut path = Vec::new();
         let mut link = *tip;
+        let mut steps = 0;
         while let Some(j) = parent_joint.get(link) {
-            if path.len() > robot.joints.len() {
+            steps += 1;
+            if steps > robot.joints.len() {
                 return Err(err(
                     format!("link '{link}'"),
                     "lies on a kinematic loop".into(),
                 ));
             }
-            path.push(*j);
+            let moving = j.joint_type != urdf_rs::JointType::Fixed;
+            if let Some(&other) = on_path.get(j.name.as_str()) {
+                if moving && other != k {
+                    return Err(err(
+                        format!("joint '{}'", j.name),
+                        format!("belongs to both arms '{}' and '{arm}'", arms[other].0),
+                    ));
+                }
+            } else {
+                on_path.insert(j.name.as_str(), k);
+            }
             link = j.parent.link.as_str();
         }
-        path.reverse();
-        let root = link.to_string();
-        let tree = Tree {
-            file,
-            links: &links,
-            children: &children,
-            gravity,
-        };
-        chains.push(build_chain(&tree, arm, tip, &root, &path)?);
-    }
-    // Chains may share fixed links but never a moving joint: each arm is actuated on its own.
-    for (i, a) in chains.iter().enumerate() {
-        for b in &chains[i + 1..] {
-            if let Some(j) = a
-                .joints
-                .iter()
-                .find(|j| b.joints.iter().any(|k| k.name == j.name))
-            {
-                return Err(err(
-                    format!("joint '{}'", j.name),
-                    format!("belongs to both arms '{}' and '{}'", a.name, b.name),
-                ));
-            }
+        if !roots.iter().any(|r| r == link) {
+            roots.push(link.to_string());
         }
     }
-    Ok(Model {
+    let mut walk = Walk {
+        file,
+        links: &links,
+        children: &children,
+        on_path: &on_path,
+        chains: arms
+            .iter()
+            .map(|(arm, tip)| Chain {
+                name: arm.to_string(),
+                root_link: String::new(),
+                tip_link: tip.to_string(),
+                joints: Vec::new(),
+                bodies: Vec::new(),
+                rigid: Vec::new(),
+                branches: Vec::new(),
+                tip: Pose::IDENTITY,
+                gravity,
+            })
+            .collect(),
+        world_branches: Vec::new(),
+        locked: Vec::new(),
+        link_info: Vec::new(),
+    };
+    for root in &roots {
+        let root_link = links[root.as_str()];
+        link_inertia(file, root_link)?;
+        walk.link_info.push(LinkInfo {
+            name: root.clone(),
+            attach: Attach::World,
+            branch: None,
+            offset: Pose::IDENTITY,
+        });
+        walk.visit(root, Carrier::World, Pose::IDENTITY, 0)?;
+    }
+    let Walk {
+        mut chains,
+        world_branches,
+        mut locked,
+        link_info,
+        ..
+    } = walk;
+    for (k, (arm, tip)) in arms.iter().enumerate() {
+        let chain = &mut chains[k];
+        // Walk the path back to the root for the chain's root link name.
+        let mut link = *tip;
+        while let Some(j) = parent_joint.get(link) {
+            link = j.parent.link.as_str();
+        }
+        chain.root_link = link.to_string();
+        if chain.joints.is_empty() {
+            return Err(err(
+                format!("arm '{arm}'"),
+                format!(
+                    "the chain from '{}' to tip '{tip}' has no moving joint",
+                    chain.root_link
+                ),
+            ));
+        }
+        let info = link_info
+            .iter()
+            .find(|l| l.name == *tip)
+            .expect("every link of the tree is visited");
+        chain.tip = info.offset;
+    }
+    resolve_mimics(file, &robot, &on_path, arms, &mut locked)?;
+    let mut model = Model {
         robot_name: robot.name,
         source: file.to_string(),
         chains,
         gravity,
-    })
+        locked,
+        world_branches,
+        links: link_info,
+    };
+    model.update_locked();
+    for chain in &model.chains {
+        check_mass_matrix(file, chain)?;
+    }
+    Ok(model)
 }
 
-/// What every arm of one URDF is built from.
-struct Tree<'a> {
-    file: &'a str,
-    links: &'a HashMap<&'a str, &'a urdf_rs::Link>,
-    children: &'a HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
-    gravity: Vector3<f64>,
-}
-
-fn build_chain(
-    tree: &Tree,
-    arm: &str,
-    tip: &str,
-    root: &str,
-    path: &[&urdf_rs::Joint],
-) -> Result<Chain, ModelError> {
-    let Tree {
-        file,
-        links,
-        children,
-        gravity,
-    } = *tree;
+/// Mimic joints: a locked joint with `<mimic joint="L" multiplier="m" offset="o">` is held at
+/// `m q_L + o`. Its leader must be locked too: a mimic on an arm's path would couple two actuated
+/// joints, which a per-joint controller cannot do.
+fn resolve_mimics(
+    file: &str,
+    robot: &urdf_rs::Robot,
+    on_path: &HashMap<&str, usize>,
+    arms: &[ArmSpec],
+    locked: &mut [LockedJoint],
+) -> Result<(), ModelError> {
     let err = |element: String, reason: String| ModelError::Invalid {
         file: file.to_string(),
         element,
         reason,
     };
-    let mut joints: Vec<Joint> = Vec::new();
-    let mut bodies: Vec<Inertia> = Vec::new();
-    // Placement of the current link frame in the last moving body's frame (or in the world).
-    let mut pending = Pose::IDENTITY;
-    for j in path {
-        let where_ = format!("joint '{}'", j.name);
-        let origin = checked_origin(&j.origin).map_err(|r| err(where_.clone(), r))?;
-        let child = links[j.child.link.as_str()];
-        let kind = match j.joint_type {
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointKind::Revolute),
-            urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
-            urdf_rs::JointType::Fixed => None,
-            ref other => {
+    for j in &robot.joints {
+        let Some(m) = &j.mimic else { continue };
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            continue;
+        }
+        let where_ = format!("joint '{}' <mimic>", j.name);
+        if let Some(&k) = on_path.get(j.name.as_str()) {
+            return Err(err(
+                where_,
+                format!(
+                    "is on arm '{}''s path: a joint that follows another cannot be controlled on its own (give a tip before it)",
+                    arms[k].0
+                ),
+            ));
+        }
+        let Some(me) = locked.iter().position(|l| l.name == j.name) else {
+            continue;
+        };
+        let leader = match locked.iter().position(|l| l.name == m.joint) {
+            Some(i) => i,
+            None if on_path.contains_key(m.joint.as_str()) => return Err(err(
+                where_,
+                format!(
+                    "follows '{}', a joint of arm '{}': a locked joint cannot follow a moving one",
+                    m.joint,
+                    arms[on_path[m.joint.as_str()]].0
+                ),
+            )),
+            None => {
                 return Err(err(
                     where_,
                     format!(
-                        "type '{other:?}' is not supported in an arm chain (revolute, continuous, prismatic or fixed)"
-                    )
-                    .to_lowercase(),
+                        "follows '{}', which is not a moving joint of the robot",
+                        m.joint
+                    ),
                 ))
             }
         };
-        let link_inertia = link_inertia(file, child)?;
-        match kind {
-            None => {
-                pending = pending.compose(&origin);
-                if let Some(last) = bodies.last_mut() {
-                    *last = last.add(&link_inertia.transformed(&pending));
-                }
-            }
-            Some(kind) => {
-                let a = Vector3::from(j.axis.xyz.0);
-                let n = a.norm();
-                if !n.is_finite() || n < 1e-9 {
-                    return Err(err(
-                        where_,
-                        "<axis xyz> must be a non-zero finite vector".into(),
-                    ));
-                }
-                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                let lim = &j.limit;
-                let (lower, upper) = if continuous || lim.lower >= lim.upper {
-                    (f64::NEG_INFINITY, f64::INFINITY)
-                } else {
-                    (lim.lower, lim.upper)
-                };
-                let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
-                joints.push(Joint::new(
-                    j.name.clone(),
-                    kind,
-                    Unit::new_normalize(a),
-                    pending.compose(&origin),
-                    Limits {
-                        lower,
-                        upper,
-                        effort: positive_or_inf(lim.effort),
-                        velocity: positive_or_inf(lim.velocity),
-                    },
+        let (multiplier, offset) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+        if !(multiplier.is_finite() && offset.is_finite()) {
+            return Err(err(where_, "multiplier and offset must be finite".into()));
+        }
+        locked[me].mimic = Some(Mimic {
+            leader,
+            multiplier,
+            offset,
+        });
+    }
+    // Leaders of leaders: resolve to the first joint that follows no one, refusing loops.
+    for i in 0..locked.len() {
+        let mut seen = 0;
+        let mut at = i;
+        while let Some(m) = locked[at].mimic {
+            seen += 1;
+            if seen > locked.len() {
+                return Err(err(
+                    format!("joint '{}' <mimic>", locked[i].name),
+                    "its leaders form a loop".into(),
                 ));
-                bodies.push(link_inertia);
-                pending = Pose::IDENTITY;
             }
-        }
-        // Links fixed to this one off the path (brackets, sensors, what hangs past the tip)
-        // move with the current body: merge them too.
-        if let Some(body) = bodies.last_mut() {
-            merge_fixed_branches(
-                file,
-                arm,
-                &j.child.link,
-                &pending,
-                path,
-                children,
-                links,
-                body,
-            )?;
+            at = m.leader;
         }
     }
-    if joints.is_empty() {
-        return Err(err(
-            format!("arm '{arm}'"),
-            format!("the chain from '{root}' to tip '{tip}' has no moving joint"),
-        ));
-    }
-    for (j, b) in joints.iter().zip(&bodies) {
-        if b.mass <= 0.0 {
-            return Err(err(
-                format!("joint '{}'", j.name),
-                "moves a body of zero mass (its link and fixed children have no <inertial>)".into(),
-            ));
-        }
-    }
-    Ok(Chain {
-        name: arm.to_string(),
-        root_link: root.to_string(),
-        tip_link: tip.to_string(),
-        joints,
-        bodies,
-        tip: pending,
-        gravity,
-    })
+    Ok(())
 }
 
-/// Merge into `body` every link attached to `link` (at `placement` in the body's frame) by
-/// fixed joints off `path`, recursively. A moving joint there would make the arm a tree, not a
-/// serial chain: an error.
-#[allow(clippy::too_many_arguments)]
-fn merge_fixed_branches(
-    file: &str,
-    arm: &str,
-    link: &str,
-    placement: &Pose,
-    path: &[&urdf_rs::Joint],
-    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
-    links: &HashMap<&str, &urdf_rs::Link>,
-    body: &mut Inertia,
-) -> Result<(), ModelError> {
-    for c in children.get(link).into_iter().flatten() {
-        if path.iter().any(|p| p.name == c.name) {
-            continue;
+/// The state of one walk over the tree.
+struct Walk<'a> {
+    file: &'a str,
+    links: &'a HashMap<&'a str, &'a urdf_rs::Link>,
+    children: &'a HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    on_path: &'a HashMap<&'a str, usize>,
+    chains: Vec<Chain>,
+    world_branches: Vec<Branch>,
+    locked: Vec<LockedJoint>,
+    link_info: Vec<LinkInfo>,
+}
+
+impl Walk<'_> {
+    fn err(&self, element: String, reason: String) -> ModelError {
+        ModelError::Invalid {
+            file: self.file.to_string(),
+            element,
+            reason,
         }
-        if c.joint_type != urdf_rs::JointType::Fixed {
+    }
+
+    /// Add `inertia` (in the frame at `at` of `carrier`) to what carries it.
+    fn merge(&mut self, carrier: Carrier, at: &Pose, inertia: &Inertia) {
+        match carrier {
+            Carrier::World => {}
+            Carrier::Body { arm, body } => {
+                let r = &mut self.chains[arm].rigid[body];
+                *r = r.add(&inertia.transformed(at));
+            }
+            Carrier::Branch { arm, branch } => {
+                let b = match arm {
+                    Some(a) => &mut self.chains[a].branches[branch],
+                    None => &mut self.world_branches[branch],
+                };
+                b.inertia = b.inertia.add(&inertia.transformed(at));
+            }
+        }
+    }
+
+    /// Visit the joints below `link`, whose frame is at `placement` in `carrier`'s frame.
+    fn visit(
+        &mut self,
+        link: &str,
+        carrier: Carrier,
+        placement: Pose,
+        depth: usize,
+    ) -> Result<(), ModelError> {
+        if depth > self.links.len() {
+            return Err(self.err(format!("link '{link}'"), "lies on a kinematic loop".into()));
+        }
+        let Some(joints) = self.children.get(link) else {
+            return Ok(());
+        };
+        for &j in joints {
+            let where_ = format!("joint '{}'", j.name);
+            let origin = checked_origin(&j.origin).map_err(|r| self.err(where_.clone(), r))?;
+            let at = placement.compose(&origin);
+            let child = self.links[j.child.link.as_str()];
+            let inertia = link_inertia(self.file, child)?;
+            let path_arm = self.on_path.get(j.name.as_str()).copied();
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    Some(JointKind::Revolute)
+                }
+                urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+                urdf_rs::JointType::Fixed => None,
+                ref other => {
+                    let place = if path_arm.is_some() {
+                        "in an arm chain"
+                    } else {
+                        "below a link (not even locked)"
+                    };
+                    return Err(self.err(
+                        where_,
+                        format!(
+                            "type '{other:?}' is not supported {place} (revolute, continuous, prismatic or fixed)"
+                        )
+                        .to_lowercase(),
+                    ));
+                }
+            };
+            let (next, next_placement) = match kind {
+                None => {
+                    self.merge(carrier, &at, &inertia);
+                    (carrier, at)
+                }
+                Some(kind) => {
+                    let joint = self.joint(j, kind, at)?;
+                    match path_arm {
+                        Some(arm) => {
+                            let c = &mut self.chains[arm];
+                            c.joints.push(joint);
+                            c.rigid.push(inertia);
+                            c.bodies.push(inertia);
+                            let body = c.joints.len() - 1;
+                            (Carrier::Body { arm, body }, Pose::IDENTITY)
+                        }
+                        None => {
+                            let (arm, body, parent) = match carrier {
+                                Carrier::World => (None, 0, None),
+                                Carrier::Body { arm, body } => (Some(arm), body, None),
+                                Carrier::Branch { arm, branch } => {
+                                    let body = match arm {
+                                        Some(a) => self.chains[a].branches[branch].body,
+                                        None => 0,
+                                    };
+                                    (arm, body, Some(branch))
+                                }
+                            };
+                            let limits = joint.limits;
+                            let position = 0.0f64.clamp(limits.lower, limits.upper);
+                            self.locked.push(LockedJoint {
+                                name: j.name.clone(),
+                                limits,
+                                position,
+                                mimic: None,
+                                arm,
+                            });
+                            let branch = Branch {
+                                body,
+                                parent,
+                                locked: self.locked.len() - 1,
+                                joint,
+                                inertia,
+                                pose: Pose::IDENTITY,
+                            };
+                            let list = match arm {
+                                Some(a) => &mut self.chains[a].branches,
+                                None => &mut self.world_branches,
+                            };
+                            list.push(branch);
+                            let branch = list.len() - 1;
+                            (Carrier::Branch { arm, branch }, Pose::IDENTITY)
+                        }
+                    }
+                }
+            };
+            let (attach, branch) = match next {
+                Carrier::World => (Attach::World, None),
+                Carrier::Body { arm, body } => (Attach::Body { arm, body }, None),
+                Carrier::Branch { arm: None, branch } => (Attach::World, Some(branch)),
+                Carrier::Branch {
+                    arm: Some(arm),
+                    branch,
+                } => {
+                    let body = self.chains[arm].branches[branch].body;
+                    (Attach::Body { arm, body }, Some(branch))
+                }
+            };
+            self.link_info.push(LinkInfo {
+                name: j.child.link.clone(),
+                attach,
+                branch,
+                offset: next_placement,
+            });
+            self.visit(&j.child.link, next, next_placement, depth + 1)?;
+        }
+        Ok(())
+    }
+
+    /// A moving joint placed at `placement` (its frame at q = 0 in the carrier's frame).
+    fn joint(
+        &self,
+        j: &urdf_rs::Joint,
+        kind: JointKind,
+        placement: Pose,
+    ) -> Result<Joint, ModelError> {
+        let where_ = format!("joint '{}'", j.name);
+        let a = Vector3::from(j.axis.xyz.0);
+        let n = a.norm();
+        if !n.is_finite() || n < 1e-9 {
+            return Err(self.err(where_, "<axis xyz> must be a non-zero finite vector".into()));
+        }
+        let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+        let lim = &j.limit;
+        if !(lim.lower.is_finite() && lim.upper.is_finite()) {
+            return Err(self.err(where_, "<limit> lower and upper must be finite".into()));
+        }
+        let (lower, upper) = if continuous || lim.lower >= lim.upper {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (lim.lower, lim.upper)
+        };
+        let positive_or_inf = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
+        Ok(Joint::new(
+            j.name.clone(),
+            kind,
+            Unit::new_normalize(a),
+            placement,
+            Limits {
+                lower,
+                upper,
+                effort: positive_or_inf(lim.effort),
+                velocity: positive_or_inf(lim.velocity),
+            },
+        ))
+    }
+}
+
+/// Every arm's mass matrix must be positive-definite (at q = 0 clamped into the limits): a
+/// joint that moves nothing (no mass, or no inertia about its axis, beyond it) leaves the
+/// dynamics singular. Names the first such joint.
+fn check_mass_matrix(file: &str, chain: &Chain) -> Result<(), ModelError> {
+    let q: Vec<f64> = chain
+        .joints
+        .iter()
+        .map(|j| 0.0f64.clamp(j.limits.lower, j.limits.upper))
+        .collect();
+    let mut data = super::ChainData::new(chain);
+    let m = super::crba(chain, &mut data, &q).clone();
+    let scale = m.diagonal().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    // The leading minors in order: the first that is not positive names the joint.
+    for k in 1..=chain.nv() {
+        let minor = m.view((0, 0), (k, k)).clone_owned();
+        let ok = scale > 0.0
+            && Cholesky::new(minor).is_some_and(|c| {
+                let l = c.l();
+                let d = l[(k - 1, k - 1)];
+                d * d > 1e-12 * scale
+            });
+        if !ok {
+            let j = &chain.joints[k - 1];
             return Err(ModelError::Invalid {
                 file: file.to_string(),
-                element: format!("joint '{}'", c.name),
-                reason: format!(
-                    "moves link '{}', which hangs off arm '{arm}' but is not on its path: an arm must be a serial chain",
-                    c.child.link
-                ),
+                element: format!("joint '{}'", j.name),
+                reason: "moves a body of zero mass or no inertia about its axis (its link and what it carries have no <inertial>): the mass matrix is singular".into(),
             });
         }
-        let origin = checked_origin(&c.origin).map_err(|reason| ModelError::Invalid {
-            file: file.to_string(),
-            element: format!("joint '{}'", c.name),
-            reason,
-        })?;
-        let at = placement.compose(&origin);
-        let child = links[c.child.link.as_str()];
-        *body = body.add(&link_inertia(file, child)?.transformed(&at));
-        merge_fixed_branches(file, arm, &c.child.link, &at, path, children, links, body)?;
     }
     Ok(())
 }
@@ -304,6 +539,9 @@ pub const MAX_OFFSET_M: f64 = 1e3;
 pub const MAX_MASS_KG: f64 = 1e6;
 /// Largest principal moment of inertia accepted (kg·m²): `MAX_MASS_KG` at 30 m.
 pub const MAX_INERTIA_KG_M2: f64 = 1e9;
+/// Relative tolerance of the physical checks on principal moments: URDFs print inertias to a
+/// few digits, so a thin rod's `I₁ + I₂ = I₃` may be off in the last one.
+pub const INERTIA_RTOL: f64 = 1e-6;
 
 /// The pose of an `<origin>`: finite, each offset within ±`MAX_OFFSET_M`.
 fn checked_origin(o: &urdf_rs::Pose) -> Result<Pose, String> {
@@ -318,7 +556,10 @@ fn checked_origin(o: &urdf_rs::Pose) -> Result<Pose, String> {
     Ok(Pose::from_xyz_rpy(o.xyz.0, o.rpy.0))
 }
 
-/// A link's inertia in its own frame; checks mass and positive-definiteness.
+/// A link's inertia in its own frame. A link with zero mass and zero inertia is a frame (no
+/// body); otherwise the mass must be positive and the rotational inertia about the centre of
+/// mass physical: positive semi-definite (a point mass has zero moments) and its principal
+/// moments must satisfy the triangle inequality `I₁ + I₂ ≥ I₃`.
 fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     let err = |reason: String| ModelError::Invalid {
         file: file.to_string(),
@@ -354,14 +595,22 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
         }
         return Ok(Inertia::ZERO);
     }
-    let eig = SymmetricEigen::new(tensor).eigenvalues;
-    let min = eig.min();
-    if min <= 0.0 {
+    let mut eig = SymmetricEigen::new(tensor).eigenvalues;
+    eig.as_mut_slice().sort_by(f64::total_cmp);
+    let (min, max) = (eig[0], eig[2]);
+    let tol = INERTIA_RTOL * max.abs();
+    if min < -tol {
         return Err(err(format!(
-            "<inertia> is not positive-definite (smallest eigenvalue {min:e})"
+            "<inertia> is not positive semi-definite (principal moment {min:e} kg m^2)"
         )));
     }
-    let max = eig.max();
+    if eig[0] + eig[1] < max - tol {
+        return Err(err(format!(
+            "<inertia> principal moments {:e}, {:e}, {:e} kg m^2 violate the triangle inequality \
+             (the two smaller must add up to at least the largest)",
+            eig[0], eig[1], eig[2]
+        )));
+    }
     if max > MAX_INERTIA_KG_M2 {
         return Err(err(format!(
             "<inertia> principal moment {max:e} kg m^2 is beyond {MAX_INERTIA_KG_M2:e}"
