@@ -10,9 +10,7 @@
 # Shared by every node started with this file.
 /**:
   ros__parameters:
-    # arms as NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK)
-    arms: ["left:left_ee", "right:right_ee"]
-    # paper case I..IV (the reference; contact and external force)
+    # preset name (params/scenarios/: I..IV the paper's cases, baxter) or YAML path
     scenario: "IV"
     # hold a CPU wake-up latency request of this many µs while running (/dev/cpu_dma_latency); -1: none
     cpu_dma_latency_us: 0

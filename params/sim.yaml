@@ -1,59 +1,65 @@
-# Simulated dual-arm world (smcspo::sim::SimParams). These are the defaults the code uses when a
-# key is left out (a test keeps this file and SimParams::default() equal); unknown keys are an
-# error. Scenario presets (the paper's cases I-IV) are applied on top with
-# SimParams::with_case / for_case: I and II contact off, II adds the `external` profile shown
-# (commented out) below, III and IV contact on. Geometry and signs: docs/geometry.md.
+# The simulated world (smcspo::sim::SimParams), for any robot. These are the defaults the code
+# uses when a key is left out (a test keeps this file and SimParams::default() equal); unknown
+# keys are an error. A preset (params/scenarios/<name>.yaml: the paper's cases I-IV, baxter) gives
+# its robot's initial positions, contacts and forces on top. Geometry and signs: docs/geometry.md.
 sim:
   # Physics step, s (0 < dt <= 0.01). 1 kHz resolves the contact (period ~0.1 s) and the
-  # controller's boundary layers with a wide margin, and is the paper's rate.
+  # controller's boundary layers with a wide margin.
   dt: 0.001
   # rk4 (accurate: 4th order, 4 dynamics evaluations a step) | semi_implicit (1 evaluation, first
   # order, energy errors accumulate: a quick preview).
   integrator: rk4
-  # Joint positions at t = 0, rad, joints 1..3 root to tip: [-pi/2, pi/2, -pi/4], link 1 hanging
-  # down, link 2 horizontal towards the other arm, the hand (link 3) tilted 45 deg down; the
-  # tips are 0.281 m apart at z = 0.059 m. The scenarios' references start here as well.
-  initial_positions:
-    left: [-1.5707963267948966, 1.5707963267948966, -0.7853981633974483]
-    right: [-1.5707963267948966, 1.5707963267948966, -0.7853981633974483]
+  # Joint positions at t = 0, rad (m for prismatic joints): an arm name -> one value per joint
+  # (root to tip), or a joint name -> its value. Joints not given start at 0 clamped into their
+  # URDF limits. The presets (params/scenarios/) give their robot's.
+  initial_positions: {}
+  # Locked joints (moving joints on no arm's path: fingers, a gripper below the tip, a head):
+  # name -> position; the others are held at 0 clamped into their limits, <mimic> joints follow.
+  locked_joints: {}
   # tau_f = -viscous*qd - coulomb*tanh(qd/velocity_scale). Off: the paper's model has none, so
   # any friction would show up in the estimate. Scalars apply to every joint; a list gives 3
-  # values (each arm) or 6 (model order). Keep (viscous + coulomb/velocity_scale)*dt well below
-  # the last joint's inertia (4.6e-3 kg m^2) or the explicit integrators become unstable.
+  # values per arm (applied to every arm of that size) or one per joint (model order). Keep
+  # (viscous + coulomb/velocity_scale)*dt well below the smallest joint inertia (4.6e-3 kg m^2 on
+  # the paper's arm) or the explicit integrators become unstable.
   friction:
     viscous: 0.0        # N m s/rad
     coulomb: 0.0        # N m
     velocity_scale: 0.1 # rad/s
-  # Clamp commands at the URDF effort limits (10 N m per joint), as a real drive would.
+  # Clamp commands at the URDF effort limits, as a real drive would.
   effort_saturation: true
-  # Hunt-Crossley contact between the end-effector spheres:
-  # F = max(0, k d^n (1 + 1.5 alpha d_dot)) along the line of centres, pushing apart only.
+  # Hunt-Crossley contact between spheres fixed to named links:
+  # F = max(0, k d^n (1 + 1.5 alpha d_dot)) along the line of centres, pushing apart only. Only
+  # the listed pairs touch; e.g.
+  #   pairs: [{a: left_ee, b: right_ee, radius_a: 0.02, radius_b: 0.02, offset_a: [0, 0, 0]}]
   contact:
-    enabled: false      # case I default; cases III and IV switch it on
-    radius:             # m, the URDF's 2 cm contact pads
-      left: 0.02
-      right: 0.02
-    # The reference (joint 1 +r, joint 2 -r) brings the pads together at r = 37 deg. Case IV
-    # backs off at 7 s (r ~ 42.7 deg: a reference overlap of 2 * 0.2 (sin 42.7 - sin 37) = 31 mm),
-    # case III holds 43 deg (32 mm); the arms give way by about a quarter, so k = 500 N/m^1.5
-    # gives measured peaks of 2.0 N (IV) and 1.8 N (III), the headline 2 N.
+    enabled: false
+    pairs: []
+    # On the paper's arm the reference (joint 1 +r, joint 2 -r) brings the pads together at
+    # r = 37 deg; case IV backs off at 7 s (r ~ 42.7 deg: a reference overlap of
+    # 2 * 0.2 (sin 42.7 - sin 37) = 31 mm), case III holds 43 deg (32 mm); the arms give way by
+    # about a quarter, so k = 500 N/m^1.5 gives measured peaks of 2.0 N (IV) and 1.8 N (III).
     stiffness: 500.0    # N/m^1.5
     exponent: 1.5       # Hertz, sphere on sphere
     # Restitution e ~ 1 - alpha v_in: nearly elastic at the reference's ~3 mm/s closing speed
     # (e ~ 0.99); faster rebounds (tens of mm/s) lose 10-30 % of their speed per bounce.
     damping: 5.0        # s/m
-  # External force profiles; none by default (case I). Case II's preset, for reference:
-  # 2 N along each end effector's -z (perpendicular to link 3 in the arm's plane, pointing down
-  # and away from the other arm while the hand is tilted 45 deg down: -0.4 N m at joint 3), from when the TRUE position of <arm>_joint_1 has moved 36.5 deg from its
-  # initial value (joint 1 carries the reference motion; latched), raised-cosine ramp of 0.2 s.
-  #   - arm: both            # an arm name, or both
-  #     frame: ee            # ee | world
-  #     force: [0.0, 0.0, -2.0]   # N
-  #     torque: [0.0, 0.0, 0.0]   # N m
-  #     start: { joint: "{arm}_joint_1", above_rad: 0.6370451769779303 }   # or { time_s: 3.0 }
+  # External wrenches on named links (Gazebo's and mujoco_ros2_control's apply-wrench), none by
+  # default; each: force (N) and torque (N m) in the link frame (frame: link) or the world's
+  # (frame: world), applied at `point` (m, link frame), raised-cosine ramp up over ramp_s from
+  # the start, ramp down after duration_s (left out: stays on). The start is a time or the TRUE
+  # position of a joint exceeding its initial value by above_rad (latched). E.g.
+  #   - link: left_ee
+  #     frame: link          # link | world
+  #     point: [0.0, 0.0, 0.0]
+  #     force: [0.0, 0.0, -2.0]
+  #     torque: [0.0, 0.0, 0.0]
+  #     start: { time_s: 3.0 }   # or { joint: left_joint_1, above_rad: 0.637 }
   #     ramp_s: 0.2
-  #     duration_s: 2.0      # optional: ramp down after this many s (left out: stays on)
+  #     duration_s: 2.0
   external: []
+  # Pure torque disturbances on named joints (N m; N on a prismatic joint), same timing keys:
+  #   - {joint: left_joint_3, torque: 0.4, start: {time_s: 3.0}, ramp_s: 0.2, duration_s: 2.0}
+  joint_torques: []
   # Encoder noise: uniform in [-a, a], a new independent draw per joint every hold_s of sim time,
   # from ChaCha8 seeded with `seed`: the paper's noise test (0.08 deg, 0.1 s, seed 0).
   noise:

@@ -207,7 +207,9 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = robot_description::load_model(&cfg.common.robot, &desc_sub).await?;
+    let preset = node_common::load_preset(&cfg.common.scenario)?;
+    let robot = cfg.common.robot.resolve(&preset)?;
+    let model = robot_description::load_model(&robot, &desc_sub).await?;
     drop(desc_sub);
     let model_joints = model.joint_names();
     let joints = match cfg.common.robot.joints.as_slice() {
@@ -216,12 +218,15 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     };
     let order =
         joint_order(&joints, &model_joints).map_err(|e| format!("parameter 'joints': {e}"))?;
-    let scen = scenario::load_scenario(&scenario::scenario_file(cfg.common.scenario))
-        .map_err(|e| e.to_string())?;
     let mut cp = cfg.control.clone();
-    if !scen.reference.is_empty() {
-        cp.reference = scen.reference;
+    if !preset.scenario.reference.is_empty() {
+        cp.reference = preset.scenario.reference.clone();
     }
+    // Joints without a reference hold the preset's initial position.
+    let sim = scenario::sim_params(&preset, &scenario::default_sim_params(), None)?;
+    let q0 = smcspo_core::sim::initial_positions(&model, &sim.initial_positions)
+        .map_err(|e| format!("parameter 'scenario': {}: {e}", preset.file))?;
+    scenario::hold_unreferenced(&mut cp, &model, &q0);
     let ctl = Controller::new(model.clone(), cp).map_err(|e| e.to_string())?;
     let mut sup = Supervisor::new(ctl, cfg.supervisor);
 
@@ -256,7 +261,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     // Held from here (start-up checks passed) until the node exits.
     let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
     log::info!(
-        "{} ready on domain {}: case {}, {} decoupling, {} estimator, joints [{}]",
+        "{} ready on domain {}: scenario {}, {} decoupling, {} estimator, joints [{}]",
         node.names().fully_qualified_node_name(),
         node.domain_id(),
         cfg.common.scenario,
@@ -429,7 +434,7 @@ mod tests {
         assert_eq!(c.control.design.lambda_d, 150.0);
         assert_eq!(c.control.estimator, EstimatorKind::Momentum);
         assert_eq!(c.supervisor.safe_command, SafeCommand::Zero);
-        assert_eq!(c.common.scenario, smcspo_core::params::Case::II);
+        assert_eq!(c.common.scenario, "II");
         // Rows bound to the core's file default to its values.
         let d = configure(&[]).unwrap();
         assert_eq!(
@@ -444,8 +449,8 @@ mod tests {
     fn bad_values_name_the_parameter_and_where_it_came_from() {
         for (arg, needle) in [
             (
-                "scenario:=V",
-                "parameter 'scenario' from command line (-p): must be one of I, II, III, IV",
+                "scenario:= ",
+                "parameter 'scenario' from command line (-p): must name a preset or a file",
             ),
             (
                 "safe_command:=brake",

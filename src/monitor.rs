@@ -311,6 +311,7 @@ pub fn live_line(s: &Sample, arms: &[String]) -> String {
 }
 
 /// `smcspo_monitor [--duration S] [--runs N] [--noise on|off] [--quiet] [--out DIR]
+/// [--scenario NAME] (the simulator's preset, default IV)
 /// [--ros-args ...]`: watch
 /// the pair, print a live line every 0.5 s, and at the end the metrics as one JSON line (the
 /// offline tool's). `--runs N` records N runs one after the other (0: until SIGINT), each from
@@ -323,6 +324,7 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let mut noise = true;
     let mut quiet = false;
     let mut out: Option<std::path::PathBuf> = None;
+    let mut scenario_name = String::from("IV");
     let mut it = args.program_args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -347,10 +349,16 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
                 }
             }
             "--quiet" => quiet = true,
+            "--scenario" => {
+                scenario_name = it
+                    .next()
+                    .ok_or("--scenario: expected a preset name or a YAML path")?
+                    .clone()
+            }
             "--out" => out = Some(it.next().ok_or("--out: expected a directory")?.into()),
             other => {
                 return Err(format!(
-                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR)"
+                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR, --scenario NAME)"
                 ))
             }
         }
@@ -359,11 +367,13 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
         return Err("--out writes one run: use it with --runs 1".into());
     }
     use smcspo_core::scenario;
-    let model = scenario::load_model(&scenario::default_urdf(), &scenario::DUAL_ARM)?;
+    // The robot and its world as the simulator builds them (for arm axes and names).
+    let preset = crate::node_common::load_preset(&scenario_name)?;
+    let robot = scenario::robot_of(&preset, None, None)?;
+    let model = scenario::load_model(&robot.urdf_path(), &robot.arm_specs())?;
     let world = smcspo_core::sim::World::new(
         model.clone(),
-        smcspo_core::sim::SimParams::load(&scenario::default_sim_params())
-            .map_err(|e| e.to_string())?,
+        scenario::sim_params(&preset, &scenario::default_sim_params(), None)?,
     )
     .map_err(|e| e.to_string())?;
     let axes = smcspo_core::closed_loop::arm_axes(&world);

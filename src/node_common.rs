@@ -1,17 +1,17 @@
-//! What both nodes are configured by alike (the robot, the paper's case, the real-time
+//! What both nodes are configured by alike (the robot, the preset, the real-time
 //! request) and the rows of their parameter tables for it, written once.
 
 use crate::robot_description::RobotSource;
 use ros2_client::ParameterValue;
 use ros2_infra::params::{value, ParamDef};
-use smcspo_core::params::{Case, ParamError};
 
 /// The configuration both nodes share.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NodeCommon {
     pub robot: RobotSource,
-    /// The paper's case: the controller's reference, the simulator's contact and forces.
-    pub scenario: Case,
+    /// The preset (a name in params/scenarios/ or a path): the robot unless given, the
+    /// controller's reference, the simulator's initial positions, contacts and forces.
+    pub scenario: String,
     pub cpu_dma_latency_us: i64,
 }
 
@@ -19,7 +19,7 @@ impl NodeCommon {
     pub fn package_default() -> NodeCommon {
         NodeCommon {
             robot: RobotSource::package_default(),
-            scenario: Case::IV,
+            scenario: "IV".into(),
             cpu_dma_latency_us: 0,
         }
     }
@@ -51,7 +51,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
     [
         ParamDef::<C>::new(
             "robot_description_file",
-            "URDF file; empty: take /robot_description",
+            "URDF file; empty: the scenario's robot (with arms empty), else /robot_description",
             |c| ParameterValue::String(c.common().robot.file.clone()),
             |c, v| {
                 c.common_mut().robot.file = value::string(v)?;
@@ -60,7 +60,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
         ),
         ParamDef::<C>::new(
             "arms",
-            "arms as NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK)",
+            "arms as NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK); empty: the scenario's",
             |c| ParameterValue::StringArray(c.common().robot.arms.clone()),
             |c, v| {
                 c.common_mut().robot.arms = value::strings(v)?;
@@ -78,12 +78,14 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
         ),
         ParamDef::<C>::new(
             "scenario",
-            "paper case I..IV (the reference; contact and external force)",
-            |c| ParameterValue::String(c.common().scenario.as_str().into()),
+            "preset name (params/scenarios/: I..IV the paper's cases, baxter) or YAML path",
+            |c| ParameterValue::String(c.common().scenario.clone()),
             |c, v| {
-                c.common_mut().scenario = value::string(v)?
-                    .parse()
-                    .map_err(|e: ParamError| e.reason)?;
+                let s = value::string(v)?;
+                if s.trim().is_empty() {
+                    return Err("must name a preset or a file".into());
+                }
+                c.common_mut().scenario = s;
                 Ok(())
             },
         ),
@@ -98,4 +100,19 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
         )
         .range(ros2_infra::latency::RANGE),
     ]
+}
+
+/// The preset named by `scenario`, for a node: read, and refused if it carries a `control:`
+/// section (a node's control parameters come from `control_params_file` and ROS parameters).
+pub fn load_preset(scenario: &str) -> Result<smcspo_core::scenario::Preset, String> {
+    let file = smcspo_core::scenario::preset_file(scenario);
+    let p = smcspo_core::scenario::load_preset(&file)
+        .map_err(|e| format!("parameter 'scenario': {e}"))?;
+    if p.control.is_some() {
+        return Err(format!(
+            "parameter 'scenario': {}: a preset for the nodes has no control: section (use control_params_file)",
+            p.file
+        ));
+    }
+    Ok(p)
 }

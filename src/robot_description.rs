@@ -4,6 +4,7 @@
 use futures::StreamExt;
 use ros2_infra::msgs::StringMsg;
 use smcspo_core::model::{self, Model};
+use smcspo_core::scenario::Preset;
 
 /// Where a node's robot comes from: parameters `robot_description_file`, `arms`, `joints`.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,13 +18,41 @@ pub struct RobotSource {
 }
 
 impl RobotSource {
-    /// The package's dual arm.
+    /// The preset's robot (both empty until [`RobotSource::resolve`]).
     pub fn package_default() -> RobotSource {
         RobotSource {
-            file: smcspo_core::scenario::default_urdf().display().to_string(),
-            arms: vec!["left:left_ee".into(), "right:right_ee".into()],
+            file: String::new(),
+            arms: Vec::new(),
             joints: Vec::new(),
         }
+    }
+
+    /// Fill what is not given from the preset's `robot:`: with no `arms`, the preset's arms and
+    /// (if no file is given either) its URDF. With arms and no file, the model comes from
+    /// `/robot_description`.
+    pub fn resolve(&self, preset: &Preset) -> Result<RobotSource, String> {
+        if !self.arms.is_empty() {
+            return Ok(self.clone());
+        }
+        let robot = preset.robot.as_ref().ok_or_else(|| {
+            format!(
+                "parameter 'arms' is empty and scenario {} names no robot: give arms (NAME:TIP_LINK)",
+                preset.file
+            )
+        })?;
+        Ok(RobotSource {
+            file: if self.file.is_empty() {
+                robot.urdf_path().display().to_string()
+            } else {
+                self.file.clone()
+            },
+            arms: robot
+                .arms
+                .iter()
+                .map(|a| format!("{}:{}", a.name, a.tip))
+                .collect(),
+            joints: self.joints.clone(),
+        })
     }
 
     /// `arms` as `(name, tip)` pairs; an entry that is not NAME:TIP_LINK is an error naming it.

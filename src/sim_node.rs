@@ -373,7 +373,9 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
     let desc_sub = node
         .create_subscription::<StringMsg>("/robot_description", qos::LATCHED_SUBSCRIPTION)
         .map_err(|e| e.to_string())?;
-    let model = robot_description::load_model(&cfg.common.robot, &desc_sub).await?;
+    let preset = node_common::load_preset(&cfg.common.scenario)?;
+    let robot = cfg.common.robot.resolve(&preset)?;
+    let model = robot_description::load_model(&robot, &desc_sub).await?;
     drop(desc_sub);
     let names = model.joint_names();
     let joints = match cfg.common.robot.joints.as_slice() {
@@ -381,11 +383,11 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
         j => j.to_vec(),
     };
     let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
-    let world = World::new(
-        model.clone(),
-        cfg.sim.clone().with_case(cfg.common.scenario),
-    )
-    .map_err(|e| e.to_string())?;
+    // The file's world with the preset's overlay; the ROS parameter `noise` wins.
+    let mut params =
+        scenario::sim_params(&preset, std::path::Path::new(&cfg.sim_params_file), None)?;
+    params.noise.enabled = cfg.sim.noise.enabled;
+    let world = World::new(model.clone(), params).map_err(|e| e.to_string())?;
     let steps_per_publish = ((1.0 / (cfg.rate_hz * world.dt())).round() as u64).max(1);
     let dt = world.dt();
     let mut sim = SimLoop::new(
@@ -435,7 +437,7 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
     // Held from here (start-up checks passed) until the node exits.
     let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
     log::info!(
-        "{} ready on domain {}: case {}, {} at {} Hz ({steps_per_publish} physics steps of {dt} s per publish)",
+        "{} ready on domain {}: scenario {}, {} at {} Hz ({steps_per_publish} physics steps of {dt} s per publish)",
         node.names().fully_qualified_node_name(),
         node.domain_id(),
         cfg.common.scenario,

@@ -86,7 +86,7 @@ fn lockstep_over_dds_matches_the_offline_run() {
     // A domain of our own, leased as the Python tests lease theirs.
     let lease = lease_domain(&default_lock_dir(), 1..=100).unwrap();
     let domain = lease.id();
-    let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
+    let setup = scenario::setup(Case::IV.as_str(), None, None).unwrap();
     let offline =
         compute_metrics(&closed_loop::run(&setup, &LoopOptions::default()).unwrap()).unwrap();
 

@@ -2,7 +2,20 @@
 # Joint 1 rises by r(t) and joint 2 by -r(t), so links 2 and 3 keep their orientation (link 3
 # tilted 45 deg down) and the tips move towards each other; r is the paper's near-exponential
 # rise (Fig. 4) with time constant 1.12 s: 37 deg at 5 s, 95 % by 7 s. The pads touch at r = 37 deg.
-# The simulator side of the case (contact on/off, external force) is SimParams::with_case.
+# The paper's dual 3-link arm (urdf/dual_arm.urdf): links 1-3 of each arm, the end effector's
+# origin at the 2 cm contact pad (docs/geometry.md).
+robot:
+  urdf: urdf/dual_arm.urdf
+  arms: [{name: left, tip: left_ee}, {name: right, tip: right_ee}]
+sim:
+  # Home: link 1 hanging down, link 2 horizontal towards the other arm, link 3 (the hand) tilted
+  # 45 deg down; the tips are 0.281 m apart at z = 0.059 m. The references start here.
+  initial_positions:
+    left: [-1.5707963267948966, 1.5707963267948966, -0.7853981633974483]
+    right: [-1.5707963267948966, 1.5707963267948966, -0.7853981633974483]
+  # No contact: the reference would drive the pads into each other from r = 37 deg.
+  contact:
+    enabled: false
 scenario:
   duration_s: 12.0
   reference:

@@ -17,7 +17,7 @@ const V: [f64; 3] = [0.2, -0.1, 0.4];
 const TAU: [f64; 3] = [0.5, 0.2, 0.1];
 
 fn setup() -> Setup {
-    scenario::setup(Case::IV, &scenario::default_urdf(), None).expect("case IV setup")
+    scenario::setup(Case::IV.as_str(), None, None).expect("case IV setup")
 }
 
 fn bench_model(c: &mut Criterion) {

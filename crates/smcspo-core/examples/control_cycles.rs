@@ -10,7 +10,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(0);
-    let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None).expect("setup");
+    let setup = scenario::setup(Case::IV.as_str(), None, None).expect("setup");
     let (mut world, mut ctl) = closed_loop::build(&setup, &Default::default()).expect("build");
     let mut meas = Vec::with_capacity(8000);
     for _ in 0..8000 {

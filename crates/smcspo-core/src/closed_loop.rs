@@ -159,7 +159,7 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     }
     let p = sup.controller().params();
     let mut meta = RunMeta::new(
-        setup.case.as_str(),
+        &setup.name,
         p.estimator.as_str(),
         p.decoupling.as_str(),
         sim.world().params().noise.enabled,

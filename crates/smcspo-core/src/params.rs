@@ -108,9 +108,23 @@ pub fn section_from_str<T>(name: &str, text: &str, section: &str) -> Result<T, P
 where
     T: DeserializeOwned + Default + Validate,
 {
+    section_among(name, text, section, &[])
+}
+
+/// [`section_from_str`] for a file that may also have the top-level keys `others`.
+pub fn section_among<T>(
+    name: &str,
+    text: &str,
+    section: &str,
+    others: &[&str],
+) -> Result<T, ParamError>
+where
+    T: DeserializeOwned + Default + Validate,
+{
     let de = serde_yaml_ng::Deserializer::from_str(text);
     let value = SectionSeed::<T> {
         section,
+        others,
         _t: PhantomData,
     }
     .deserialize(de)
@@ -137,6 +151,8 @@ fn read(path: &Path, name: &str) -> Result<String, ParamError> {
 /// (going through a `Value` would lose them).
 struct SectionSeed<'a, T> {
     section: &'a str,
+    /// Other top-level keys the file may have (skipped).
+    others: &'a [&'a str],
     _t: PhantomData<T>,
 }
 
@@ -170,9 +186,17 @@ impl<'de, T: DeserializeOwned + Default> Visitor<'de> for SectionSeed<'_, T> {
         let mut value = None;
         while let Some(key) = map.next_key::<String>()? {
             if key != self.section {
+                if self.others.contains(&key.as_str()) {
+                    map.next_value::<de::IgnoredAny>()?;
+                    continue;
+                }
+                let expected: Vec<String> = std::iter::once(self.section)
+                    .chain(self.others.iter().copied())
+                    .map(|k| format!("`{k}`"))
+                    .collect();
                 return Err(de::Error::custom(format!(
-                    "unknown top-level key `{key}`, expected `{}`",
-                    self.section
+                    "unknown top-level key `{key}`, expected {}",
+                    expected.join(" or ")
                 )));
             }
             if value.is_some() {
@@ -231,5 +255,11 @@ impl<'de> serde::Deserialize<'de> for Case {
         let s = String::deserialize(d)?;
         s.parse()
             .map_err(|e: ParamError| de::Error::custom(e.reason))
+    }
+}
+
+impl AsRef<str> for Case {
+    fn as_ref(&self) -> &str {
+        self.as_str()
     }
 }

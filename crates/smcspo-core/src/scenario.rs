@@ -1,22 +1,30 @@
-//! A scenario puts the layers together: the model from the URDF, the simulator's parameters
-//! with the paper's case applied, the controller's parameters and the case's reference. Used by
-//! the offline tool and by both nodes, so that they all run the same configuration. No ROS.
+//! A scenario puts the layers together: the model from the URDF, the simulator's and the
+//! controller's parameters, and the reference. Used by the offline tool and by both nodes, so
+//! that they all run the same configuration. No ROS.
+//!
+//! Layers, each overriding the keys it gives (mappings merge, anything else replaces):
+//! `params/sim.yaml` and `params/control.yaml` (robot-independent defaults) ← the preset file
+//! (`params/scenarios/<name>.yaml`: the robot, its initial positions, contacts, forces and
+//! reference) ← a user's `--params` file. The paper's four cases are the presets `I`–`IV`.
 
 use crate::control::{reference::JointReference, ControlParams};
 use crate::model::{self, Model};
-use crate::params::{self, check_range, Case, ParamError, Validate};
-use crate::sim::SimParams;
+use crate::params::{self, check_range, ParamError, Validate};
+use crate::sim::{self, SimParams};
+use serde::de::DeserializeOwned;
 use serde::Deserialize;
+use serde_yaml_ng::{Mapping, Value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The `scenario:` section of `params/scenarios/<case>.yaml`.
+/// The `scenario:` section of a preset.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioParams {
     /// Length of an offline run (s).
     pub duration_s: f64,
-    /// Reference per joint, replacing `control.reference`.
+    /// Reference per joint, replacing `control.reference`; a joint without one holds its
+    /// initial position.
     pub reference: BTreeMap<String, JointReference>,
 }
 
@@ -30,7 +38,7 @@ impl Validate for ScenarioParams {
     }
 }
 
-/// Which arms the model has: `(arm name, tip link)`. The package's dual arm by default.
+/// One arm: `(arm name, tip link)`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ArmParam {
@@ -38,20 +46,60 @@ pub struct ArmParam {
     pub tip: String,
 }
 
-/// One file overriding any of the defaults: `--params FILE` of the offline tool. Each section
-/// present replaces the package's file of that name.
-#[derive(Clone, Debug, Default, Deserialize)]
+/// The robot a preset is for: a URDF (relative to the package's data directory, or absolute)
+/// and its arms.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct ParamsFile {
-    pub sim: Option<SimParams>,
-    pub control: Option<ControlParams>,
-    pub scenario: Option<ScenarioParams>,
+pub struct RobotParams {
+    pub urdf: PathBuf,
+    pub arms: Vec<ArmParam>,
+}
+
+impl RobotParams {
+    /// The URDF's path: absolute, or in the package's data directory.
+    pub fn urdf_path(&self) -> PathBuf {
+        if self.urdf.is_absolute() {
+            self.urdf.clone()
+        } else {
+            crate::data::file(&self.urdf.to_string_lossy())
+        }
+    }
+
+    /// `(name, tip)` pairs for [`model::load_file`].
+    pub fn arm_specs(&self) -> Vec<(&str, &str)> {
+        self.arms
+            .iter()
+            .map(|a| (a.name.as_str(), a.tip.as_str()))
+            .collect()
+    }
+}
+
+/// A preset file: every section optional; `sim:` and `control:` are overlays.
+#[derive(Clone, Debug, Default)]
+pub struct Preset {
+    /// The file it came from.
+    pub file: String,
+    pub robot: Option<RobotParams>,
+    pub scenario: ScenarioParams,
+    pub sim: Option<Value>,
+    pub control: Option<Value>,
+}
+
+/// A `--params` file: overlays of any of `sim:`, `control:`, `scenario:`, `robot:`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PresetRaw {
+    robot: Option<RobotParams>,
+    scenario: Option<Value>,
+    sim: Option<Value>,
+    control: Option<Value>,
 }
 
 /// Everything a closed-loop run needs.
 #[derive(Clone, Debug)]
 pub struct Setup {
-    pub case: Case,
+    /// The preset's name (its file's stem), for outputs.
+    pub name: String,
     pub model: Model,
     pub sim: SimParams,
     pub control: ControlParams,
@@ -68,90 +116,232 @@ pub fn default_sim_params() -> PathBuf {
 pub fn default_control_params() -> PathBuf {
     crate::data::file("params/control.yaml")
 }
-pub fn scenario_file(case: Case) -> PathBuf {
-    crate::data::file(&format!("params/scenarios/{case}.yaml"))
+
+/// A preset by name (`params/scenarios/<name>.yaml`) or by path (anything with a `/` or ending
+/// in `.yaml`).
+pub fn preset_file(name: &str) -> PathBuf {
+    if name.contains('/') || name.ends_with(".yaml") || name.ends_with(".yml") {
+        PathBuf::from(name)
+    } else {
+        crate::data::file(&format!("params/scenarios/{name}.yaml"))
+    }
 }
 
-/// The dual arm's arms.
-pub const DUAL_ARM: [(&str, &str); 2] = [("left", "left_ee"), ("right", "right_ee")];
+/// The name of a preset file: its stem.
+pub fn preset_name(file: &Path) -> String {
+    file.file_stem().map_or_else(
+        || file.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
+}
 
 /// Load the model with the given arms (`(name, tip link)`).
 pub fn load_model(urdf: &Path, arms: &[(&str, &str)]) -> Result<Model, String> {
     model::load_file(urdf, arms, model::GRAVITY).map_err(|e| e.to_string())
 }
 
-/// Read a scenario file's `scenario:` section.
-pub fn load_scenario(path: &Path) -> Result<ScenarioParams, ParamError> {
-    params::load_section(path, "scenario")
+/// The top-level keys of a preset file.
+const SECTIONS: [&str; 4] = ["robot", "scenario", "sim", "control"];
+
+/// Read a preset file. Each section is checked on its own first (typed, so that errors name the
+/// file, the key and the line); the overlays are merged later.
+pub fn load_preset(path: &Path) -> Result<Preset, String> {
+    let name = path.display().to_string();
+    let raw: PresetRaw = params::load_yaml(path).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    if raw.sim.is_some() {
+        params::section_among::<SimParams>(&name, &text, "sim", &SECTIONS)
+            .map_err(|e| e.to_string())?;
+    }
+    if raw.control.is_some() {
+        params::section_among::<ControlParams>(&name, &text, "control", &SECTIONS)
+            .map_err(|e| e.to_string())?;
+    }
+    let scenario = match &raw.scenario {
+        Some(_) => params::section_among::<ScenarioParams>(&name, &text, "scenario", &SECTIONS)
+            .map_err(|e| e.to_string())?,
+        None => ScenarioParams::default(),
+    };
+    Ok(Preset {
+        file: name,
+        robot: raw.robot,
+        scenario,
+        sim: raw.sim,
+        control: raw.control,
+    })
 }
 
-/// The controller's parameters for `case`: the `control:` section of `control_file` with the
-/// reference of the case's scenario file, validated against `model`.
+/// Merge `over` into `base`: mappings key by key, anything else replaced.
+pub fn merge(base: &mut Value, over: &Value) {
+    match (base, over) {
+        (Value::Mapping(b), Value::Mapping(o)) => {
+            for (k, v) in o {
+                match b.get_mut(k) {
+                    Some(bv) => merge(bv, v),
+                    None => {
+                        b.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o.clone(),
+    }
+}
+
+/// Section `section` of a YAML file as a value (an empty mapping if absent).
+fn section_value(path: &Path, section: &str) -> Result<Value, String> {
+    let v: Value = params::load_yaml(path).map_err(|e| e.to_string())?;
+    Ok(v.get(section)
+        .cloned()
+        .unwrap_or(Value::Mapping(Mapping::new())))
+}
+
+/// The layered section as `T`, validated; errors name the files it came from.
+fn layered<T: DeserializeOwned + Validate>(
+    base: Value,
+    overlays: &[(&str, Option<&Value>)],
+    section: &str,
+) -> Result<T, String> {
+    let mut v = base;
+    let mut files = Vec::new();
+    for (file, o) in overlays {
+        if let Some(o) = o {
+            merge(&mut v, o);
+            files.push(*file);
+        }
+    }
+    let from = if files.is_empty() {
+        String::new()
+    } else {
+        format!(" (with {})", files.join(", "))
+    };
+    let t: T = serde_yaml_ng::from_value(v).map_err(|e| format!("{section}{from}: {e}"))?;
+    t.validate_at(section).map_err(|e| format!("{}{from}", e))?;
+    Ok(t)
+}
+
+/// The simulator's parameters: `sim_file`'s `sim:` with the preset's overlay (and a user's).
+pub fn sim_params(
+    preset: &Preset,
+    sim_file: &Path,
+    user: Option<&Preset>,
+) -> Result<SimParams, String> {
+    layered(
+        section_value(sim_file, "sim")?,
+        &[
+            (preset.file.as_str(), preset.sim.as_ref()),
+            (
+                user.map_or("", |u| u.file.as_str()),
+                user.and_then(|u| u.sim.as_ref()),
+            ),
+        ],
+        "sim",
+    )
+}
+
+/// The controller's parameters: `control_file`'s `control:` with the preset's overlay (and a
+/// user's), the preset's reference, and a hold at `q0` (the simulator's initial positions) for
+/// every joint without one; validated against `model`.
 pub fn control_params(
     model: &Model,
     control_file: &Path,
-    scenario: &ScenarioParams,
+    preset: &Preset,
+    user: Option<&Preset>,
+    q0: &[f64],
 ) -> Result<ControlParams, String> {
-    let mut control: ControlParams =
-        params::load_section(control_file, "control").map_err(|e| e.to_string())?;
+    let mut control: ControlParams = layered(
+        section_value(control_file, "control")?,
+        &[
+            (preset.file.as_str(), preset.control.as_ref()),
+            (
+                user.map_or("", |u| u.file.as_str()),
+                user.and_then(|u| u.control.as_ref()),
+            ),
+        ],
+        "control",
+    )?;
+    let scenario = match user {
+        Some(u) if !u.scenario.reference.is_empty() => &u.scenario,
+        _ => &preset.scenario,
+    };
     if !scenario.reference.is_empty() {
         control.reference = scenario.reference.clone();
     }
+    hold_unreferenced(&mut control, model, q0);
     control.validate(model).map_err(|e| e.to_string())?;
     Ok(control)
 }
 
-/// The simulator's parameters for `case`: the `sim:` section of `sim_file` with the case applied.
-pub fn sim_params(case: Case, sim_file: &Path) -> Result<SimParams, String> {
-    Ok(SimParams::load(sim_file)
-        .map_err(|e| e.to_string())?
-        .with_case(case))
+/// Every joint of `model` without a reference holds its position in `q0` (model order).
+pub fn hold_unreferenced(control: &mut ControlParams, model: &Model, q0: &[f64]) {
+    for (name, q) in model.joint_names().into_iter().zip(q0) {
+        control
+            .reference
+            .entry(name)
+            .or_insert_with(|| JointReference {
+                initial_rad: *q,
+                moves: Vec::new(),
+            });
+    }
 }
 
-/// The package's defaults for `case`, with `overrides` (a [`ParamsFile`]) applied on top.
-pub fn setup(case: Case, urdf: &Path, overrides: Option<&Path>) -> Result<Setup, String> {
-    let model = load_model(urdf, &DUAL_ARM)?;
-    let file: ParamsFile = match overrides {
-        Some(p) => {
-            let f: ParamsFile = params::load_yaml(p).map_err(|e| e.to_string())?;
-            let name = p.display().to_string();
-            if let Some(s) = &f.sim {
-                s.validate_at("sim")
-                    .map_err(|e| e.in_file(&name).to_string())?;
-            }
-            if let Some(c) = &f.control {
-                c.validate_at("control")
-                    .map_err(|e| e.in_file(&name).to_string())?;
-            }
-            if let Some(s) = &f.scenario {
-                s.validate_at("scenario")
-                    .map_err(|e| e.in_file(&name).to_string())?;
-            }
-            f
-        }
-        None => ParamsFile::default(),
-    };
-    let sim = match file.sim {
-        Some(s) => s.with_case(case),
-        None => sim_params(case, &default_sim_params())?,
-    };
-    let scenario = match file.scenario {
-        Some(s) => s,
-        None => load_scenario(&scenario_file(case)).map_err(|e| e.to_string())?,
-    };
-    let control = match file.control {
-        Some(mut c) => {
-            if !scenario.reference.is_empty() {
-                c.reference = scenario.reference.clone();
-            }
-            c.validate(&model).map_err(|e| e.to_string())?;
-            c
-        }
-        None => control_params(&model, &default_control_params(), &scenario)?,
+/// The robot to run: an explicit one, the user's file's, or the preset's.
+pub fn robot_of<'a>(
+    preset: &'a Preset,
+    user: Option<&'a Preset>,
+    robot: Option<&'a RobotParams>,
+) -> Result<&'a RobotParams, String> {
+    robot
+        .or(user.and_then(|u| u.robot.as_ref()))
+        .or(preset.robot.as_ref())
+        .ok_or_else(|| {
+            format!(
+                "{}: names no robot: give one (robot: {{urdf, arms}}, or --urdf and --arms)",
+                preset.file
+            )
+        })
+}
+
+/// The simulator's parameters of preset `name` with the package's defaults (tests, tools).
+pub fn preset_sim(name: impl AsRef<str>) -> Result<SimParams, String> {
+    let preset = load_preset(&preset_file(name.as_ref()))?;
+    sim_params(&preset, &default_sim_params(), None)
+}
+
+/// Everything for a run of preset `scenario` (a name or a path): its robot, or `robot` if
+/// given; with `overrides` (a user's file of the same form) on top.
+pub fn setup(
+    scenario: &str,
+    robot: Option<&RobotParams>,
+    overrides: Option<&Path>,
+) -> Result<Setup, String> {
+    let file = preset_file(scenario);
+    let preset = load_preset(&file)?;
+    let user = overrides.map(load_preset).transpose()?;
+    let robot = robot_of(&preset, user.as_ref(), robot)?;
+    let model = load_model(&robot.urdf_path(), &robot.arm_specs())?;
+    let sim = sim_params(&preset, &default_sim_params(), user.as_ref())?;
+    let mut locked = model.clone();
+    for (name, q) in &sim.locked_joints {
+        locked
+            .set_locked(name, *q)
+            .map_err(|e| format!("sim.locked_joints.{name}: {e}"))?;
+    }
+    let q0 = sim::initial_positions(&model, &sim.initial_positions).map_err(|e| e.to_string())?;
+    let control = control_params(
+        &locked,
+        &default_control_params(),
+        &preset,
+        user.as_ref(),
+        &q0,
+    )?;
+    let scenario = match &user {
+        Some(u) if u.scenario != ScenarioParams::default() => u.scenario.clone(),
+        _ => preset.scenario.clone(),
     };
     Ok(Setup {
-        case,
-        model,
+        name: preset_name(&file),
+        model: locked,
         sim,
         control,
         scenario,

@@ -8,7 +8,7 @@ use smcspo_core::params::Case;
 use smcspo_core::scenario;
 
 fn metrics(case: Case, estimator: EstimatorKind, decoupling: Decoupling, noise: bool) -> Metrics {
-    let setup = scenario::setup(case, &scenario::default_urdf(), None).unwrap();
+    let setup = scenario::setup(case.as_str(), None, None).unwrap();
     let opts = LoopOptions {
         estimator: Some(estimator),
         decoupling: Some(decoupling),
@@ -22,7 +22,7 @@ fn metrics(case: Case, estimator: EstimatorKind, decoupling: Decoupling, noise: 
 }
 
 fn peak_true_torque(case: Case) -> f64 {
-    let setup = scenario::setup(case, &scenario::default_urdf(), None).unwrap();
+    let setup = scenario::setup(case.as_str(), None, None).unwrap();
     let run = closed_loop::run(
         &setup,
         &LoopOptions {

@@ -30,7 +30,7 @@ fn setup(case: Case, ramp_s: f64, friction: f64) -> Loop {
 }
 
 fn controller_setup(case: Case, ramp_s: f64, friction: f64) -> (World, Controller) {
-    let mut s = scenario::setup(case, &scenario::default_urdf(), None).unwrap();
+    let mut s = scenario::setup(case.as_str(), None, None).unwrap();
     s.control.resume_ramp_s = ramp_s;
     s.sim.friction.viscous = smcspo_core::sim::PerJoint::Scalar(friction);
     s.sim.friction.coulomb = smcspo_core::sim::PerJoint::Scalar(0.0);

@@ -11,7 +11,7 @@ use smcspo_core::scenario;
 use std::f64::consts::FRAC_PI_2;
 
 fn controller() -> Controller {
-    let s = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
+    let s = scenario::setup(Case::IV.as_str(), None, None).unwrap();
     Controller::new(s.model, s.control).unwrap()
 }
 
@@ -128,7 +128,7 @@ fn live_design_change_reapplies_the_rule() {
 
 #[test]
 fn wrench_solver_inverts_the_jacobian_transpose() {
-    let s = scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap();
+    let s = scenario::setup(Case::IV.as_str(), None, None).unwrap();
     let chain = &s.model.chains[0];
     let mut d = ChainData::new(chain);
     let q = [-1.0, 1.2, -0.3];
@@ -165,7 +165,7 @@ fn wrench_solver_inverts_the_jacobian_transpose() {
 fn nominal_inertia_is_the_constant_part_of_the_closed_form() {
     // The paper's A (eqs 5–7) drops every cos θ2, cos θ3, cos θ23 term of M.
     let (m, l) = (0.343085, 0.2);
-    let s = scenario::setup(Case::I, &scenario::default_urdf(), None).unwrap();
+    let s = scenario::setup(Case::I.as_str(), None, None).unwrap();
     let a = nominal_inertia(&s.model.chains[0]);
     let a11 = m * l * l / 3.0 + m * (l * l + l * l / 3.0) + m * (2.0 * l * l + l * l / 3.0);
     let a12 = m * l * l / 3.0 + m * (l * l + l * l / 3.0);

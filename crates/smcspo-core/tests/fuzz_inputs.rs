@@ -984,9 +984,7 @@ proptest! {
 
 fn setup() -> &'static scenario::Setup {
     static SETUP: OnceLock<scenario::Setup> = OnceLock::new();
-    SETUP.get_or_init(|| {
-        scenario::setup(Case::IV, &scenario::default_urdf(), None).expect("case IV setup")
-    })
+    SETUP.get_or_init(|| scenario::setup(Case::IV.as_str(), None, None).expect("case IV setup"))
 }
 
 const HOME: [f64; 6] = [-FRAC_PI_2, FRAC_PI_2, 0.0, -FRAC_PI_2, FRAC_PI_2, 0.0];

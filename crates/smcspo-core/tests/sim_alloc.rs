@@ -2,7 +2,15 @@
 //! thread so that parallel tests do not disturb each other).
 
 use smcspo_core::model;
-use smcspo_core::sim::{Case, Integrator, SimParams, Start, World, HOME};
+use smcspo_core::sim::{Case, Integrator, Start, World};
+
+/// The paper's arm at home (params/scenarios/*.yaml).
+const HOME: [f64; 3] = [
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_4,
+];
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -47,7 +55,7 @@ fn stepping_allocates_nothing() {
         (Case::III, Integrator::Rk4),
         (Case::III, Integrator::SemiImplicit),
     ] {
-        let mut p = SimParams::for_case(case);
+        let mut p = smcspo_core::scenario::preset_sim(case).unwrap();
         p.integrator = integrator;
         if case == Case::II {
             p.external[0].start = Start::Time { time_s: 0.0 };

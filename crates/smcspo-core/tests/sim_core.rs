@@ -5,9 +5,20 @@ use nalgebra::Vector3;
 use smcspo_core::model::{self, ChainData, Model};
 use smcspo_core::sim::{
     envelope, Case, ExternalForce, ForceFrame, Integrator, PerJoint, SimError, SimParams, Start,
-    World, CASE_II_TRIGGER_RAD, HOME,
+    World,
 };
 use std::f64::consts::FRAC_PI_4;
+
+/// The paper's arm at home (params/scenarios/*.yaml): link 1 down, link 2 towards the other arm,
+/// the hand 45° down.
+const HOME: [f64; 3] = [
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_4,
+];
+
+/// The paper's case II trigger: joint 1 past 36.5°.
+const CASE_II_TRIGGER_RAD: f64 = 36.5 * std::f64::consts::PI / 180.0;
 
 /// Geometry of the URDF (docs/geometry.md): bases at x = ∓BASE_X, z = 0.4; 0.2 m links; 2 cm pads.
 const BASE_X: f64 = 0.4818;
@@ -51,7 +62,7 @@ fn gravity_command(m: &Model, q: &[f64]) -> Vec<f64> {
 /// Run the free (zero-torque, frictionless, contact-free) arm for `duration` and return
 /// `max |E(t) − E(0)| / max KE(t)`: the energy error relative to the energy that is exchanged.
 fn free_energy_drift(integrator: Integrator, dt: f64, duration: f64) -> f64 {
-    let mut p = SimParams::for_case(Case::I);
+    let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     p.integrator = integrator;
     p.dt = dt;
     p.noise.enabled = false;
@@ -101,18 +112,25 @@ fn semi_implicit_energy_error_is_first_order_and_bounded() {
 
 /// A busy run: contact on, a time-triggered external force, friction, noise, a changing command.
 fn busy_params(seed: u64) -> SimParams {
-    let mut p = SimParams::for_case(Case::III);
+    let mut p = smcspo_core::scenario::preset_sim(Case::III).unwrap();
     p.noise.seed = seed;
     p.friction.viscous = PerJoint::Scalar(0.01);
     p.friction.coulomb = PerJoint::Scalar(0.005);
     // Start both arms overlapping so that the contact is exercised from the first step.
     let q = reference_pose(0.73);
-    p.initial_positions.insert("left".into(), q[..3].to_vec());
-    p.initial_positions.insert("right".into(), q[3..].to_vec());
+    p.initial_positions
+        .insert("left".into(), PerJoint::List(q[..3].to_vec()));
+    p.initial_positions
+        .insert("right".into(), PerJoint::List(q[3..].to_vec()));
     p.external.push(ExternalForce {
-        arm: "right".into(),
+        link: "right_ee".into(),
+        frame: ForceFrame::Link,
+        point: [0.0; 3],
+        force: [0.0, 0.0, -2.0],
+        torque: [0.0; 3],
         start: Start::Time { time_s: 0.1 },
-        ..ExternalForce::default()
+        ramp_s: 0.2,
+        duration_s: None,
     });
     p
 }
@@ -160,7 +178,7 @@ fn runs_are_bit_identical_for_the_same_seed_and_differ_for_another() {
 
 #[test]
 fn noise_is_uniform_bounded_and_held() {
-    let p = SimParams::for_case(Case::I);
+    let p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     let (a, hold) = (p.noise.amplitude_rad, p.noise.hold_s);
     assert_eq!(a, 0.0013962634);
     let mut w = world(p);
@@ -253,7 +271,7 @@ fn check_truth_against_jacobian(w: &World) {
 
 #[test]
 fn contact_is_zero_apart_and_equal_and_opposite_in_contact() {
-    let p = SimParams::for_case(Case::III);
+    let p = smcspo_core::scenario::preset_sim(Case::III).unwrap();
     let c = p.contact.clone();
     let mut w = world(p);
     // Home: tips 0.28 m apart.
@@ -309,7 +327,7 @@ fn contact_is_zero_apart_and_equal_and_opposite_in_contact() {
 #[test]
 fn contact_only_ever_pushes_during_a_collision() {
     // Drive both arms into each other with gravity compensation plus a push on joint 1.
-    let mut w = world(SimParams::for_case(Case::IV));
+    let mut w = world(smcspo_core::scenario::preset_sim(Case::IV).unwrap());
     let m = w.model().clone();
     let (mut touched, mut released, mut peak) = (false, false, 0.0f64);
     for k in 0..4000 {
@@ -349,10 +367,11 @@ fn contact_only_ever_pushes_during_a_collision() {
 
 #[test]
 fn external_force_starts_on_time_and_ramps() {
-    let mut p = SimParams::for_case(Case::I);
+    let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     p.noise.enabled = false;
     p.external.push(ExternalForce {
-        arm: "left".into(),
+        link: "left_ee".into(),
+        point: [0.0; 3],
         frame: ForceFrame::World,
         force: [1.0, 0.0, -2.0],
         torque: [0.0, 0.3, 0.0],
@@ -396,7 +415,7 @@ fn external_force_starts_on_time_and_ramps() {
 
 #[test]
 fn case_ii_force_triggers_on_joint_1_and_latches() {
-    let mut p = SimParams::for_case(Case::II);
+    let mut p = smcspo_core::scenario::preset_sim(Case::II).unwrap();
     p.noise.enabled = false;
     let mut w = world(p);
     let m = w.model().clone();
@@ -450,7 +469,7 @@ fn case_ii_force_triggers_on_joint_1_and_latches() {
 #[test]
 fn gravity_compensation_holds_the_arm_still() {
     for integrator in [Integrator::Rk4, Integrator::SemiImplicit] {
-        let mut p = SimParams::for_case(Case::I);
+        let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
         p.integrator = integrator;
         let mut w = world(p);
         let m = w.model().clone();
@@ -554,7 +573,7 @@ fn commands_saturate_at_the_urdf_effort_limits() {
 
 #[test]
 fn viscous_friction_dissipates_energy() {
-    let mut p = SimParams::for_case(Case::I);
+    let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     p.friction.viscous = PerJoint::List(vec![0.02, 0.02, 0.01]);
     let mut w = world(p);
     let mut e = w.energy();
@@ -629,7 +648,7 @@ fn geometry_matches_docs() {
     );
     let at45 = tip(&reference_pose(FRAC_PI_4));
     assert!((2.0 * PAD - (at45[1].x - at45[0].x) - 0.042).abs() < 5e-4);
-    let mut w = world(SimParams::for_case(Case::III));
+    let mut w = world(smcspo_core::scenario::preset_sim(Case::III).unwrap());
     for (dr, touching) in [(-1e-4, false), (1e-4, true)] {
         w.set_state(&reference_pose(r_touch + dr), &[0.0; 6])
             .unwrap();
@@ -647,7 +666,11 @@ fn geometry_matches_docs() {
 fn default_pad_radius_is_the_urdfs() {
     let path = smcspo_core::data::source_dir().join("urdf/dual_arm.urdf");
     let robot = urdf_rs::read_file(&path).unwrap();
-    let p = SimParams::default();
+    let p = smcspo_core::scenario::preset_sim(Case::III).unwrap();
+    assert_eq!(
+        (p.contact.pairs[0].a.as_str(), p.contact.pairs[0].b.as_str()),
+        ("left_ee", "right_ee")
+    );
     for arm in ["left", "right"] {
         let link = robot
             .links
@@ -657,7 +680,13 @@ fn default_pad_radius_is_the_urdfs() {
         let urdf_rs::Geometry::Sphere { radius } = link.collision[0].geometry else {
             panic!("{arm}_ee: the contact pad should be a sphere");
         };
-        assert_eq!(p.contact.radius[arm], radius, "{arm}");
+        let pair = &p.contact.pairs[0];
+        let r = if arm == "left" {
+            pair.radius_a
+        } else {
+            pair.radius_b
+        };
+        assert_eq!(r, radius, "{arm}");
         assert!(link.collision[0].origin.xyz.iter().all(|x| *x == 0.0));
     }
 }
@@ -676,7 +705,7 @@ fn steps_per_second() {
             Integrator::SemiImplicit,
         ),
     ] {
-        let mut p = SimParams::for_case(case);
+        let mut p = smcspo_core::scenario::preset_sim(case).unwrap();
         p.integrator = integrator;
         if case == Case::II {
             p.external[0].start = Start::Time { time_s: 0.0 };
@@ -710,6 +739,94 @@ fn steps_per_second() {
             "{name}: {:.0} steps/s ({:.0} ns/step)",
             n as f64 / dt,
             dt / n as f64 * 1e9
+        );
+    }
+}
+
+/// A wrench on an inner link at an offset point, and a joint torque disturbance: the ground
+/// truth's external torque is `J_pᵀ F + J_ωᵀ N + τ_d` with the point Jacobian taken by finite
+/// differences of the point's position (independent of the simulator's spatial algebra), and the
+/// accelerations are `M⁻¹ (τ − h + τ_ext)` (CRBA and RNEA, not ABA).
+#[test]
+fn wrenches_on_any_link_and_joint_disturbances_follow_the_jacobian() {
+    let mut p = SimParams::default();
+    p.noise.enabled = false;
+    p.initial_positions
+        .insert("left".into(), PerJoint::List(vec![-1.2, 1.1, -0.5]));
+    let (f, n, at) = ([0.7, -0.2, 1.3], [0.05, 0.1, -0.02], [0.05, 0.01, -0.02]);
+    p.external.push(ExternalForce {
+        link: "left_link_2".into(),
+        frame: ForceFrame::World,
+        point: at,
+        force: f,
+        torque: n,
+        start: Start::Time { time_s: 0.0 },
+        ramp_s: 0.0,
+        duration_s: None,
+    });
+    p.joint_torques.push(smcspo_core::sim::JointTorque {
+        joint: "left_joint_3".into(),
+        torque: 0.25,
+        start: Start::Time { time_s: 0.0 },
+        ramp_s: 0.0,
+        duration_s: None,
+    });
+    let mut w = world(p);
+    let m = w.model().clone();
+    let q: Vec<f64> = w.positions()[..3].to_vec();
+    let (attach, pose) = m.link_placement("left_link_2").unwrap();
+    let body = match attach {
+        model::Attach::Body { body, .. } => body,
+        _ => panic!("left_link_2 is on the arm"),
+    };
+    let c = &m.chains[0];
+    let point = |q: &[f64]| {
+        let mut d = ChainData::new(c);
+        model::forward_kinematics(c, &mut d, q);
+        d.o_m_i[body].act_point(&pose.act_point(&Vector3::from(at)))
+    };
+    let rot = |q: &[f64]| {
+        let mut d = ChainData::new(c);
+        model::forward_kinematics(c, &mut d, q);
+        d.o_m_i[body].rot
+    };
+    let h = 1e-6;
+    let mut expect = [0.0; 3];
+    for (j, e) in expect.iter_mut().enumerate() {
+        let (mut qp, mut qm) = (q.clone(), q.clone());
+        qp[j] += h;
+        qm[j] -= h;
+        let dp = (point(&qp) - point(&qm)) / (2.0 * h);
+        // Angular velocity column: vee of dR Rᵀ.
+        let dr = (rot(&qp) - rot(&qm)) / (2.0 * h) * rot(&q).transpose();
+        let omega = Vector3::new(dr[(2, 1)], dr[(0, 2)], dr[(1, 0)]);
+        *e = dp.dot(&Vector3::from(f)) + omega.dot(&Vector3::from(n));
+    }
+    expect[2] += 0.25;
+    let truth = w.truth().external_torque[..3].to_vec();
+    for j in 0..3 {
+        assert!(
+            (truth[j] - expect[j]).abs() < 1e-7,
+            "joint {j}: {truth:?} vs {expect:?}"
+        );
+    }
+    // The hand carries nothing: no tip wrench.
+    assert_eq!(w.truth().arms[0].wrench_world.force, Vector3::zeros());
+    // Accelerations from one step at rest with a zero command: M⁻¹ (τ_ext − g).
+    w.set_command(&[0.0; 6]).unwrap();
+    let dt = w.dt();
+    w.step().unwrap();
+    let mut d = ChainData::new(c);
+    let mass = model::crba(c, &mut d, &q).clone();
+    let g = model::gravity(c, &mut d, &q).clone();
+    let rhs = nalgebra::DVector::from_column_slice(&truth) - g;
+    let qdd = mass.lu().solve(&rhs).unwrap();
+    for j in 0..3 {
+        let a = w.velocities()[j] / dt;
+        assert!(
+            (a - qdd[j]).abs() < 1e-2 * (1.0 + qdd[j].abs()),
+            "joint {j}: {a} vs {}",
+            qdd[j]
         );
     }
 }

@@ -3,7 +3,15 @@
 
 use smcspo_core::model::{self, Model};
 use smcspo_core::params::{Case, ParamError};
-use smcspo_core::sim::{ExternalForce, PerJoint, SimError, SimParams, Start, World, HOME};
+use smcspo_core::sim::{ExternalForce, ForceFrame, PerJoint, SimError, SimParams, Start, World};
+
+/// The paper's arm at home (params/scenarios/*.yaml).
+const HOME: [f64; 3] = [
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_4,
+];
+
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
@@ -35,7 +43,10 @@ fn shipped_yaml_is_the_defaults() {
     assert_eq!(p.dt, 0.001);
     assert_eq!(p.noise.amplitude_rad, 0.0013962634);
     assert!((p.noise.amplitude_rad - 0.08f64.to_radians()).abs() < 1e-11);
-    assert_eq!(p.initial_positions["left"], HOME.to_vec());
+    assert!(
+        p.initial_positions.is_empty(),
+        "no robot's names in the defaults"
+    );
     p.validate().unwrap();
     // An empty section, or none at all, gives the defaults too.
     assert_eq!(parse("sim: {}\n").unwrap(), SimParams::default());
@@ -44,8 +55,8 @@ fn shipped_yaml_is_the_defaults() {
 
 #[test]
 fn the_sim_starts_where_the_scenarios_references_start() {
-    let p = SimParams::default();
     for case in Case::ALL {
+        let p = smcspo_core::scenario::preset_sim(case).unwrap();
         let path = root().join(format!("params/scenarios/{case}.yaml"));
         let Ok(text) = std::fs::read_to_string(&path) else {
             continue;
@@ -61,7 +72,12 @@ fn the_sim_starts_where_the_scenarios_references_start() {
             };
             let (arm, idx) = joint.rsplit_once("_joint_").unwrap();
             let i: usize = idx.parse().unwrap();
-            assert_eq!(p.initial_positions[arm][i - 1], q0, "{case}: {joint}");
+            assert_eq!(
+                p.initial_positions[arm].values()[i - 1],
+                q0,
+                "{case}: {joint}"
+            );
+            assert_eq!(p.initial_positions[arm].values(), HOME, "{case}: {arm}");
         }
     }
 }
@@ -77,10 +93,10 @@ fn unknown_keys_are_errors_naming_the_key_and_line() {
     let e = err("simulation:\n  dt: 0.001\n");
     assert!(e.contains("unknown top-level key `simulation`"), "{e}");
     let e = err(
-        "sim:\n  external:\n    - arm: left\n      start: {time_s: 1.0, joint: left_joint_1}\n",
+        "sim:\n  external:\n    - link: left_ee\n      start: {time_s: 1.0, joint: left_joint_1}\n",
     );
     assert!(e.contains("time_s") && e.contains("joint"), "{e}");
-    let e = err("sim:\n  external:\n    - start: {after_s: 1.0}\n");
+    let e = err("sim:\n  external:\n    - link: left_ee\n      start: {after_s: 1.0}\n");
     assert!(e.contains("after_s"), "{e}");
     let e = err("sim:\n  integrator: euler\n");
     assert!(e.contains("euler") && e.contains("rk4"), "{e}");
@@ -134,27 +150,27 @@ fn out_of_range_values_name_the_full_key() {
             "test.yaml: sim.contact.damping: must be non-negative, got -1",
         ),
         (
-            "sim:\n  contact: {radius: {left: 0}}\n",
-            "test.yaml: sim.contact.radius.left: must be positive, got 0",
+            "sim:\n  contact: {pairs: [{a: l, b: r, radius_a: 0, radius_b: 1}]}\n",
+            "test.yaml: sim.contact.pairs[0].radius_a: must be positive, got 0",
         ),
         (
             "sim:\n  initial_positions: {left: [0, .inf, 0]}\n",
             "test.yaml: sim.initial_positions.left[1]: must be finite, got inf",
         ),
         (
-            "sim:\n  external: [{force: [0, .nan, 0]}]\n",
+            "sim:\n  external: [{link: l, force: [0, .nan, 0]}]\n",
             "test.yaml: sim.external[0].force[1]: must be finite, got NaN",
         ),
         (
-            "sim:\n  external: [{}, {ramp_s: -0.1}]\n",
+            "sim:\n  external: [{link: l}, {link: l, ramp_s: -0.1}]\n",
             "test.yaml: sim.external[1].ramp_s: must be non-negative, got -0.1",
         ),
         (
-            "sim:\n  external: [{start: {time_s: -1}}]\n",
+            "sim:\n  external: [{link: l, start: {time_s: -1}}]\n",
             "test.yaml: sim.external[0].start.time_s: must be non-negative, got -1",
         ),
         (
-            "sim:\n  external: [{duration_s: -1}]\n",
+            "sim:\n  external: [{link: l, duration_s: -1}]\n",
             "test.yaml: sim.external[0].duration_s: must be non-negative, got -1",
         ),
     ];
@@ -212,38 +228,32 @@ fn cases_parse_and_presets_apply() {
     assert_eq!(c, Case::III);
     assert!(serde_yaml_ng::from_str::<Case>("5").is_err());
 
-    let i = SimParams::for_case(Case::I);
+    let i = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     assert!(!i.contact.enabled && i.external.is_empty());
-    let ii = SimParams::for_case(Case::II);
+    let ii = smcspo_core::scenario::preset_sim(Case::II).unwrap();
     assert!(!ii.contact.enabled);
-    assert_eq!(ii.external, vec![ExternalForce::default()]);
-    let f = &ii.external[0];
-    assert_eq!(f.arm, "both");
-    assert_eq!(f.force, [0.0, 0.0, -2.0]);
-    assert_eq!(f.ramp_s, 0.2);
-    assert_eq!(
-        f.start,
-        Start::Joint {
-            joint: "{arm}_joint_1".into(),
-            above_rad: 36.5f64.to_radians()
-        }
-    );
-    for c in [Case::III, Case::IV] {
-        let p = SimParams::for_case(c);
-        assert!(p.contact.enabled && p.external.is_empty());
+    assert_eq!(ii.external.len(), 2);
+    for (f, arm) in ii.external.iter().zip(["left", "right"]) {
+        assert_eq!(f.link, format!("{arm}_ee"));
+        assert_eq!(f.frame, ForceFrame::Link);
+        assert_eq!(f.force, [0.0, 0.0, -2.0]);
+        assert_eq!(f.ramp_s, 0.2);
+        assert_eq!(
+            f.start,
+            Start::Joint {
+                joint: format!("{arm}_joint_1"),
+                above_rad: 36.5f64.to_radians()
+            }
+        );
     }
-    // with_case keeps everything else.
-    let mut base = SimParams {
-        dt: 0.0005,
-        ..SimParams::default()
-    };
-    base.external.push(ExternalForce::default());
-    let p = base.clone().with_case(Case::III);
-    assert_eq!(p.dt, 0.0005);
-    assert!(p.external.is_empty());
+    for c in [Case::III, Case::IV] {
+        let p = smcspo_core::scenario::preset_sim(c).unwrap();
+        assert!(p.contact.enabled && p.external.is_empty());
+        assert_eq!(p.contact.pairs.len(), 1);
+    }
     // All four build a world.
     for c in Case::ALL {
-        World::new(dual_arm(), SimParams::for_case(c)).unwrap();
+        World::new(dual_arm(), smcspo_core::scenario::preset_sim(c).unwrap()).unwrap();
     }
 }
 
@@ -255,54 +265,118 @@ fn world_err(p: SimParams) -> String {
     }
 }
 
+fn ext(link: &str) -> ExternalForce {
+    ExternalForce {
+        link: link.into(),
+        frame: ForceFrame::Link,
+        point: [0.0; 3],
+        force: [0.0, 0.0, -2.0],
+        torque: [0.0; 3],
+        start: Start::Time { time_s: 0.0 },
+        ramp_s: 0.0,
+        duration_s: None,
+    }
+}
+
 #[test]
 fn names_and_lengths_are_checked_against_the_model() {
     let mut p = SimParams::default();
-    p.initial_positions.insert("middle".into(), vec![0.0; 3]);
+    p.initial_positions
+        .insert("middle".into(), PerJoint::List(vec![0.0; 3]));
     assert_eq!(
         world_err(p),
-        "sim.initial_positions.middle: no arm 'middle' in the model (arms: left, right)"
+        "sim.initial_positions.middle: no arm or joint 'middle' in the model (arms: left, right)"
     );
     let mut p = SimParams::default();
-    p.initial_positions.insert("left".into(), vec![0.0; 2]);
+    p.initial_positions
+        .insert("left".into(), PerJoint::List(vec![0.0; 2]));
     assert_eq!(
         world_err(p),
-        "sim.initial_positions.left: expected 3 values, got 2"
+        "sim.initial_positions.left: arm 'left' has 3 joints, got 2 values"
     );
+    let mut p = SimParams::default();
+    p.initial_positions
+        .insert("left_joint_2".into(), PerJoint::List(vec![0.0; 2]));
+    assert_eq!(
+        world_err(p),
+        "sim.initial_positions.left_joint_2: a joint takes one value, not a list"
+    );
+    let mut p = SimParams::default();
+    p.locked_joints.insert("left_joint_2".into(), 0.1);
+    assert!(world_err(p)
+        .starts_with("sim.locked_joints.left_joint_2: 'left_joint_2' is not a locked joint"),);
     let mut p = SimParams::default();
     p.friction.viscous = PerJoint::List(vec![0.1; 4]);
     assert_eq!(
         world_err(p),
         "sim.friction.viscous: expected a scalar, 6 values (all joints) or 3 per arm, got 4"
     );
-    let mut p = SimParams::for_case(Case::III);
-    p.contact.radius.insert("third".into(), 0.01);
-    assert!(world_err(p).starts_with("sim.contact.radius.third: no arm 'third'"));
+    let mut p = smcspo_core::scenario::preset_sim(Case::III).unwrap();
+    p.contact.pairs[0].b = "third_ee".into();
+    assert_eq!(
+        world_err(p),
+        "sim.contact.pairs[0].b: no link 'third_ee' in the model"
+    );
+    let mut p = smcspo_core::scenario::preset_sim(Case::III).unwrap();
+    p.contact.pairs[0].b = "left_link_3".into();
+    assert!(world_err(p).contains("carried by the same body"));
     let mut p = SimParams::default();
-    p.external.push(ExternalForce {
-        arm: "lft".into(),
-        ..ExternalForce::default()
-    });
-    assert!(world_err(p).starts_with("sim.external[0].arm: no arm 'lft'"));
+    p.external.push(ext("lft_ee"));
+    assert_eq!(
+        world_err(p),
+        "sim.external[0].link: no link 'lft_ee' in the model"
+    );
+    let mut p = SimParams::default();
+    p.external.push(ext("world"));
+    assert!(world_err(p).contains("is fixed to the world"));
     let mut p = SimParams::default();
     p.external.push(ExternalForce {
         start: Start::Joint {
-            joint: "{arm}_joint_9".into(),
+            joint: "left_joint_9".into(),
             above_rad: 0.1,
         },
-        ..ExternalForce::default()
+        ..ext("left_ee")
     });
     assert_eq!(
         world_err(p),
-        "sim.external[0].start.joint: no joint 'left_joint_9' in the model"
+        "sim.external[0].start.joint: no joint 'left_joint_9' in the model's arms"
     );
-    // Per-arm and per-model lists are both accepted; a missing arm starts at home.
+    let mut p = SimParams::default();
+    p.joint_torques.push(smcspo_core::sim::JointTorque {
+        joint: "left_joint_4".into(),
+        torque: 0.1,
+        start: Start::Time { time_s: 0.0 },
+        ramp_s: 0.0,
+        duration_s: None,
+    });
+    assert_eq!(
+        world_err(p),
+        "sim.joint_torques[0].joint: no joint 'left_joint_4' in the model's arms"
+    );
+    // Per-arm and per-model lists are both accepted; joints not given start at 0 clamped into
+    // their limits, joints given by name at their value.
     let mut p = SimParams::default();
     p.friction.viscous = PerJoint::List(vec![0.1, 0.2, 0.3]);
     p.friction.coulomb = PerJoint::List(vec![0.0; 6]);
-    p.initial_positions.remove("right");
+    p.initial_positions
+        .insert("left".into(), PerJoint::List(HOME.to_vec()));
+    p.initial_positions
+        .insert("right_joint_2".into(), PerJoint::Scalar(0.5));
     let w = World::new(dual_arm(), p).unwrap();
-    assert_eq!(&w.positions()[3..], &HOME);
+    assert_eq!(&w.positions()[..3], &HOME);
+    let m = dual_arm();
+    let expect: Vec<f64> = m.chains[1]
+        .joints
+        .iter()
+        .map(|j| {
+            if j.name == "right_joint_2" {
+                0.5
+            } else {
+                0.0f64.clamp(j.limits.lower, j.limits.upper)
+            }
+        })
+        .collect();
+    assert_eq!(&w.positions()[3..], expect.as_slice());
     // Friction given in YAML as a scalar or a list.
     let p = parse("sim:\n  friction: {viscous: 0.1, coulomb: [0.01, 0.02, 0.03]}\n").unwrap();
     assert_eq!(p.friction.viscous, PerJoint::Scalar(0.1));

@@ -13,7 +13,15 @@ use smcspo_core::joints::{command_to_model, joint_order, JointInput, OwnedSample
 use smcspo_core::model::{self, ChainData};
 use smcspo_core::params::Case;
 use smcspo_core::scenario;
-use smcspo_core::sim::{SimParams, World, HOME};
+use smcspo_core::sim::World;
+
+/// The paper's arm at home (params/scenarios/*.yaml).
+const HOME: [f64; 3] = [
+    -std::f64::consts::FRAC_PI_2,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_4,
+];
+
 use smcspo_core::supervise::{
     Answer, SafeCommand, SimEvent, SimLoop, SimLoopParams, SimSink, Supervisor, SupervisorParams,
 };
@@ -26,7 +34,7 @@ const WARMUP: f64 = 0.1;
 const OTHER: &str = "other_robot_joint_1";
 
 fn setup() -> scenario::Setup {
-    scenario::setup(Case::IV, &scenario::default_urdf(), None).unwrap()
+    scenario::setup(Case::IV.as_str(), None, None).unwrap()
 }
 
 fn supervisor(safe: SafeCommand, ramp_s: f64) -> Supervisor {
@@ -546,7 +554,7 @@ impl SimSink for Sink {
 
 fn sim(lockstep: bool, loop_period_s: f64) -> SimLoop {
     let s = setup();
-    let mut p = SimParams::for_case(Case::I);
+    let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     p.noise.enabled = false;
     SimLoop::new(
         World::new(s.model, p).unwrap(),

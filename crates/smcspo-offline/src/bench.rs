@@ -5,18 +5,29 @@
 use serde::Serialize;
 use smcspo_core::control::Controller;
 use smcspo_core::model::{self, ChainData};
-use smcspo_core::params::Case;
-use smcspo_core::scenario;
+use smcspo_core::scenario::{self, RobotParams};
 use smcspo_core::sim::{Integrator, World};
 use std::hint::black_box;
 use std::time::Instant;
 
+/// Per-arm dynamics, one call each.
 #[derive(Serialize, Debug)]
-pub struct BenchResult {
+pub struct ArmBench {
+    pub name: String,
+    pub joints: usize,
     pub aba_ns: f64,
     pub rnea_ns: f64,
     pub crba_ns: f64,
     pub jacobian_ns: f64,
+}
+
+/// Whole-robot figures: the simulator step and the control cycle of every arm.
+#[derive(Serialize, Debug)]
+pub struct BenchResult {
+    pub robot: String,
+    pub scenario: String,
+    pub joints: usize,
+    pub arms: Vec<ArmBench>,
     pub sim_rk4_steps_per_s: f64,
     pub sim_semi_implicit_steps_per_s: f64,
     pub control_update_ns: f64,
@@ -50,31 +61,42 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-pub fn run_all() -> Result<BenchResult, String> {
-    let setup = scenario::setup(Case::IV, &scenario::default_urdf(), None)?;
-    let chain = &setup.model.chains[0];
-    let mut d = ChainData::new(chain);
-    let qs: Vec<[f64; 3]> = (0..64)
-        .map(|i| {
-            let x = i as f64 * 0.37;
-            [x.sin(), (1.3 * x).cos(), (0.7 * x).sin() * 2.0]
-        })
-        .collect();
-    let v = [0.3, -0.2, 0.5];
-    let tau = [0.1, 0.2, -0.1];
+/// Benchmarks of preset `scenario`'s robot (or `robot`): the dynamics per arm, the simulator
+/// step and the control cycle of the whole robot.
+pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<BenchResult, String> {
+    let setup = scenario::setup(scenario_name, robot, None)?;
     let n = 200_000;
-    let aba_ns = best_ns(n, 5, |i| {
-        black_box(model::aba(chain, &mut d, &qs[i % 64], &v, &tau, None));
-    });
-    let rnea_ns = best_ns(n, 5, |i| {
-        black_box(model::rnea(chain, &mut d, &qs[i % 64], &v, &tau, None));
-    });
-    let crba_ns = best_ns(n, 5, |i| {
-        black_box(model::crba(chain, &mut d, &qs[i % 64]));
-    });
-    let jacobian_ns = best_ns(n, 5, |i| {
-        black_box(model::jacobian(chain, &mut d, &qs[i % 64]));
-    });
+    let mut arms = Vec::new();
+    for chain in &setup.model.chains {
+        let k = chain.nv();
+        let mut d = ChainData::new(chain);
+        // 64 configurations spread over the joints' ranges (deterministic).
+        let qs: Vec<Vec<f64>> = (0..64)
+            .map(|i| {
+                (0..k)
+                    .map(|j| ((i * (j + 3)) as f64 * 0.37 + j as f64).sin() * 1.5)
+                    .collect()
+            })
+            .collect();
+        let v: Vec<f64> = (0..k).map(|j| 0.3 - 0.1 * j as f64).collect();
+        let tau: Vec<f64> = (0..k).map(|j| 0.1 * (j as f64 - 1.0)).collect();
+        arms.push(ArmBench {
+            name: chain.name.clone(),
+            joints: k,
+            aba_ns: best_ns(n, 5, |i| {
+                black_box(model::aba(chain, &mut d, &qs[i % 64], &v, &tau, None));
+            }),
+            rnea_ns: best_ns(n, 5, |i| {
+                black_box(model::rnea(chain, &mut d, &qs[i % 64], &v, &tau, None));
+            }),
+            crba_ns: best_ns(n, 5, |i| {
+                black_box(model::crba(chain, &mut d, &qs[i % 64]));
+            }),
+            jacobian_ns: best_ns(n, 5, |i| {
+                black_box(model::jacobian(chain, &mut d, &qs[i % 64]));
+            }),
+        });
+    }
 
     let steps_per_s = |integrator: Integrator| -> Result<f64, String> {
         let mut sim = setup.sim.clone();
@@ -122,10 +144,10 @@ pub fn run_all() -> Result<BenchResult, String> {
     let control_update_momentum_ns = time_updates(&mut ctl_m);
 
     Ok(BenchResult {
-        aba_ns,
-        rnea_ns,
-        crba_ns,
-        jacobian_ns,
+        robot: setup.model.robot_name.clone(),
+        scenario: setup.name.clone(),
+        joints: setup.model.nv(),
+        arms,
         sim_rk4_steps_per_s,
         sim_semi_implicit_steps_per_s,
         control_update_ns,

@@ -29,31 +29,6 @@ enum OnOff {
     Off,
 }
 
-/// The paper's case names, Roman numerals as written there.
-#[allow(clippy::upper_case_acronyms)]
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum CaseArg {
-    #[value(name = "I")]
-    I,
-    #[value(name = "II")]
-    II,
-    #[value(name = "III")]
-    III,
-    #[value(name = "IV")]
-    IV,
-}
-
-impl From<CaseArg> for Case {
-    fn from(c: CaseArg) -> Case {
-        match c {
-            CaseArg::I => Case::I,
-            CaseArg::II => Case::II,
-            CaseArg::III => Case::III,
-            CaseArg::IV => Case::IV,
-        }
-    }
-}
-
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum EstimatorArg {
     Spo,
@@ -89,10 +64,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run one of the paper's cases in closed loop and write CSV, plots and metrics.
+    /// Run a preset in closed loop and write CSV, plots and metrics: the paper's cases I..IV,
+    /// baxter, or a preset file (params/scenarios/*.yaml shows the form).
     Scenario {
-        #[arg(value_enum)]
-        case: CaseArg,
+        /// A preset name (params/scenarios/NAME.yaml) or a YAML file.
+        scenario: String,
+        #[command(flatten)]
+        robot: RobotArgs,
         /// A YAML file with any of the sections sim:, control:, scenario: replacing the defaults.
         #[arg(long)]
         params: Option<PathBuf>,
@@ -119,11 +97,44 @@ enum Command {
         #[arg(long)]
         params: Option<PathBuf>,
     },
-    /// Benchmarks of the dynamics, the simulator step and the control cycle.
+    /// Benchmarks of the dynamics (per arm), the simulator step and the control cycle (whole
+    /// robot) of a preset's robot.
     Bench {
+        /// A preset name or a YAML file (its robot, initial positions and contacts).
+        #[arg(long, default_value = "IV")]
+        scenario: String,
+        #[command(flatten)]
+        robot: RobotArgs,
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Another robot than the preset's: both or neither.
+#[derive(clap::Args, Debug)]
+struct RobotArgs {
+    /// URDF of the robot (replaces the preset's; needs --arms).
+    #[arg(long, requires = "arms")]
+    urdf: Option<PathBuf>,
+    /// Arms as NAME:TIP_LINK pairs, comma-separated (with --urdf).
+    #[arg(long, requires = "urdf")]
+    arms: Option<String>,
+}
+
+impl RobotArgs {
+    fn robot(&self) -> Result<Option<scenario::RobotParams>, String> {
+        let (Some(urdf), Some(arms)) = (&self.urdf, &self.arms) else {
+            return Ok(None);
+        };
+        let urdf = std::path::absolute(urdf).map_err(|e| format!("--urdf: {e}"))?;
+        Ok(Some(scenario::RobotParams {
+            urdf,
+            arms: parse_arms(arms)?
+                .into_iter()
+                .map(|(name, tip)| scenario::ArmParam { name, tip })
+                .collect(),
+        }))
+    }
 }
 
 /// Entry point of the `smcspo` binary; returns the process exit code.
@@ -153,7 +164,8 @@ fn run(cmd: Command) -> Result<(), String> {
             Ok(())
         }
         Command::Scenario {
-            case,
+            scenario: name,
+            robot,
             params,
             estimator,
             decoupling,
@@ -162,14 +174,14 @@ fn run(cmd: Command) -> Result<(), String> {
             json,
             settle,
         } => {
-            let case: Case = case.into();
             let opts = options(estimator, decoupling, noise, settle);
-            let setup = scenario::setup(case, &scenario::default_urdf(), params.as_deref())?;
+            let robot = robot.robot()?;
+            let setup = scenario::setup(&name, robot.as_ref(), params.as_deref())?;
             let run = closed_loop::run(&setup, &opts)?;
             let dir = out.unwrap_or_else(|| {
                 PathBuf::from(format!(
                     "out/{}_{}_{}_noise-{}",
-                    case,
+                    setup.name,
                     run.meta.estimator,
                     run.meta.decoupling,
                     if run.meta.noise { "on" } else { "off" }
@@ -200,8 +212,12 @@ fn run(cmd: Command) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Bench { json } => {
-            let b = bench::run_all()?;
+        Command::Bench {
+            scenario: name,
+            robot,
+            json,
+        } => {
+            let b = bench::run_all(&name, robot.robot()?.as_ref())?;
             if json {
                 println!("{}", serde_json::to_string(&b).map_err(|e| e.to_string())?);
             } else {
@@ -238,10 +254,9 @@ fn options(
 
 /// All 32 runs of the table, in a fixed order.
 pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
-    let urdf = scenario::default_urdf();
     let mut rows = Vec::new();
     for case in Case::ALL {
-        let setup = scenario::setup(case, &urdf, params)?;
+        let setup = scenario::setup(case.as_str(), None, params)?;
         for estimator in [EstimatorKind::Spo, EstimatorKind::Momentum] {
             for decoupling in [Decoupling::Model, Decoupling::Paper] {
                 for noise in [false, true] {

@@ -78,6 +78,25 @@ pub fn ee_velocity_after_fk(
     (lin, ang)
 }
 
+/// World velocity of the point at world position `x` fixed to body `body`,
+/// `ẋ = Σ_{i ≤ body} (vᵢ + ωᵢ × x) q̇ᵢ` with `[ωᵢ; vᵢ]` joint i's world-origin motion subspace,
+/// from the kinematics already in `data`.
+pub fn point_velocity_after_fk(
+    data: &ChainData,
+    body: usize,
+    x: &Vector3<f64>,
+    v: &[f64],
+) -> Vector3<f64> {
+    let mut lin = Vector3::zeros();
+    for (i, qd) in v.iter().enumerate().take(body + 1) {
+        let s = data.o_m_i[i].act_motion(&data.s[i]);
+        let w: Vector3<f64> = s.fixed_rows::<3>(0).into();
+        let l: Vector3<f64> = s.fixed_rows::<3>(3).into();
+        lin += (l + w.cross(x)) * *qd;
+    }
+    lin
+}
+
 /// Recursive Newton–Euler: `τ = M(q) a + C(q, v) v + g(q) − Jᵀ f_ext`, into `data.tau`.
 pub fn rnea<'d>(
     chain: &Chain,
@@ -290,6 +309,41 @@ pub fn aba_after_fk<'d>(
     tau: &[f64],
     f_ext: Option<&Wrench<WorldFrame>>,
 ) -> &'d DVector<f64> {
+    aba_world(chain, data, v, tau, |data| {
+        if let Some(w) = f_ext {
+            let p = data.o_m_tip.trans;
+            let n = data.pa.len();
+            data.pa[n - 1] -= stack(&(w.torque + p.cross(&w.force)), &w.force);
+        }
+    })
+}
+
+/// [`aba_after_fk`] with an external spatial force on every body: `f_world[i] = [n_O; f]`, the
+/// force on body i and its moment about the world origin, world frame.
+pub fn aba_after_fk_bodies<'d>(
+    chain: &Chain,
+    data: &'d mut ChainData,
+    v: &[f64],
+    tau: &[f64],
+    f_world: &[Vector6<f64>],
+) -> &'d DVector<f64> {
+    debug_assert_eq!(f_world.len(), chain.nv());
+    aba_world(chain, data, v, tau, |data| {
+        for (pa, f) in data.pa.iter_mut().zip(f_world) {
+            *pa -= f;
+        }
+    })
+}
+
+/// The world-frame ABA; `apply_ext` subtracts the external forces from the bias forces.
+#[inline(always)]
+fn aba_world<'d>(
+    chain: &Chain,
+    data: &'d mut ChainData,
+    v: &[f64],
+    tau: &[f64],
+    apply_ext: impl FnOnce(&mut ChainData),
+) -> &'d DVector<f64> {
     let n = chain.nv();
     debug_assert_eq!(v.len(), n);
     debug_assert_eq!(tau.len(), n);
@@ -307,10 +361,7 @@ pub fn aba_after_fk<'d>(
         data.v[i] = vi;
         vp = vi;
     }
-    if let Some(w) = f_ext {
-        let p = data.o_m_tip.trans;
-        data.pa[n - 1] -= stack(&(w.torque + p.cross(&w.force)), &w.force);
-    }
+    apply_ext(data);
     for i in (0..n).rev() {
         let s = data.s_world[i];
         let u_vec = mul6_vec(&data.ia[i], &s);

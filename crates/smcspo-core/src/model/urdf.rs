@@ -254,14 +254,16 @@ fn resolve_mimics(
         };
         let leader = match locked.iter().position(|l| l.name == m.joint) {
             Some(i) => i,
-            None if on_path.contains_key(m.joint.as_str()) => return Err(err(
-                where_,
-                format!(
+            None if on_path.contains_key(m.joint.as_str()) => {
+                return Err(err(
+                    where_,
+                    format!(
                     "follows '{}', a joint of arm '{}': a locked joint cannot follow a moving one",
                     m.joint,
                     arms[on_path[m.joint.as_str()]].0
                 ),
-            )),
+                ))
+            }
             None => {
                 return Err(err(
                     where_,

@@ -1,13 +1,15 @@
-//! The simulated dual-arm world (MuJoCo style: one [`World::step`] call advances everything):
-//! rigid-body dynamics from [`crate::model`] integrated with RK4 or semi-implicit Euler, joint
-//! friction, effort saturation at the URDF limits, Hunt–Crossley contact between the
-//! end-effector spheres, the external force profiles of the paper's case II, seeded
-//! piecewise-constant encoder noise, and the ground truth an estimator is judged against.
+//! The simulated world of any URDF's arms (MuJoCo style: one [`World::step`] call advances
+//! everything): rigid-body dynamics from [`crate::model`] integrated with RK4 or semi-implicit
+//! Euler, joint friction, effort saturation at the URDF limits, Hunt–Crossley contact between
+//! spheres on named links, external wrenches on named links and torque disturbances on named
+//! joints (with start, ramp, duration), seeded piecewise-constant encoder noise, and the ground
+//! truth an estimator is judged against.
 //!
-//! The equations of motion of each arm, with `w = [F; N]` the environment's wrench on its end
-//! effector (world frame, at the end-effector origin) and `J` its world-frame Jacobian:
+//! The equations of motion of each arm, with `w_k = [F_k; N_k]` the environment's wrench on body
+//! `k` (world frame), `J_k` the world-frame Jacobian of its point of application and `τ_d` the
+//! joint disturbances:
 //!
-//! `M(q) q̈ + C(q, q̇) q̇ + g(q) = sat(τ_cmd) + τ_f(q̇) + Jᵀ w`,
+//! `M(q) q̈ + C(q, q̇) q̇ + g(q) = sat(τ_cmd) + τ_f(q̇) + τ_d + Σ_k J_kᵀ w_k`,
 //!
 //! solved for `q̈` by the articulated-body algorithm. The arms are coupled only through contact,
 //! which is evaluated at every integrator stage from both arms' stage states.
@@ -22,7 +24,7 @@ mod world;
 pub use crate::params::Case;
 pub use forces::{envelope, friction, hunt_crossley};
 pub use params::{
-    Contact, ExternalForce, ForceFrame, Friction, Integrator, Noise, PerJoint, SimParams, Start,
-    CASE_II_TRIGGER_RAD, HOME,
+    Contact, ContactPair, ExternalForce, ForceFrame, Friction, Integrator, JointTorque, Noise,
+    PerJoint, SimParams, Start,
 };
-pub use world::{ArmTruth, GroundTruth, SimError, World};
+pub use world::{initial_positions, ArmTruth, GroundTruth, SimError, World};

@@ -3,20 +3,11 @@
 
 use crate::params::{
     check_finite, check_non_negative, check_positive, check_range, load_section, section_from_str,
-    Case, ParamError, Validate,
+    ParamError, Validate,
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use std::path::Path;
-
-/// Home configuration of each 3R arm: link 1 hanging down, link 2 horizontal towards the other
-/// arm, link 3 (the hand) tilted 45° down (see docs/geometry.md). The scenarios' references start
-/// here too.
-pub const HOME: [f64; 3] = [-FRAC_PI_2, FRAC_PI_2, -FRAC_PI_4];
-
-/// The paper applies the case II force once the reference passes 36.5°.
-pub const CASE_II_TRIGGER_RAD: f64 = 36.5 * std::f64::consts::PI / 180.0;
 
 /// Parameters of the simulated world.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -25,15 +16,20 @@ pub struct SimParams {
     /// Physics step, s (`0 < dt ≤ 0.01`).
     pub dt: f64,
     pub integrator: Integrator,
-    /// Initial joint positions per arm name, rad, root to tip. Arms not listed start at
-    /// [`HOME`] (if they have 3 joints).
-    pub initial_positions: BTreeMap<String, Vec<f64>>,
+    /// Initial joint positions, rad or m: an arm name → one value per joint of the arm (root to
+    /// tip), or a joint name → its value. Joints not given start at 0 clamped into their limits.
+    pub initial_positions: BTreeMap<String, PerJoint>,
+    /// Positions of the locked joints (moving joints on no arm's path: fingers, a head), name →
+    /// rad or m; the others at 0 clamped into their limits.
+    pub locked_joints: BTreeMap<String, f64>,
     pub friction: Friction,
     /// Clamp commands at the URDF effort limits, `|τ_j| ≤ effort_j`.
     pub effort_saturation: bool,
     pub contact: Contact,
-    /// External force profiles (case II).
+    /// External wrenches on named links.
     pub external: Vec<ExternalForce>,
+    /// Pure torque disturbances on named joints.
+    pub joint_torques: Vec<JointTorque>,
     pub noise: Noise,
 }
 
@@ -42,14 +38,13 @@ impl Default for SimParams {
         SimParams {
             dt: 0.001,
             integrator: Integrator::Rk4,
-            initial_positions: ["left", "right"]
-                .into_iter()
-                .map(|a| (a.to_string(), HOME.to_vec()))
-                .collect(),
+            initial_positions: BTreeMap::new(),
+            locked_joints: BTreeMap::new(),
             friction: Friction::default(),
             effort_saturation: true,
             contact: Contact::default(),
             external: Vec::new(),
+            joint_torques: Vec::new(),
             noise: Noise::default(),
         }
     }
@@ -76,7 +71,7 @@ pub enum PerJoint {
 }
 
 impl PerJoint {
-    fn values(&self) -> &[f64] {
+    pub fn values(&self) -> &[f64] {
         match self {
             PerJoint::Scalar(x) => std::slice::from_ref(x),
             PerJoint::List(v) => v,
@@ -130,15 +125,15 @@ impl Default for Friction {
     }
 }
 
-/// Hunt–Crossley contact between the end-effector spheres (centred on the end-effector frames):
-/// with penetration `δ = r_a + r_b − |p_b − p_a|` and `δ̇` its rate,
+/// Hunt–Crossley contact between pairs of spheres fixed to named links: with penetration
+/// `δ = r_a + r_b − |p_b − p_a|` and `δ̇` its rate,
 /// `F = max(0, k δⁿ (1 + 1.5 α δ̇))` for `δ > 0`, along the line of centres, pushing apart.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Contact {
     pub enabled: bool,
-    /// Sphere radius per arm name, m (the URDF's contact pads: 0.02 m).
-    pub radius: BTreeMap<String, f64>,
+    /// The sphere pairs that can touch (no other contact is modelled).
+    pub pairs: Vec<ContactPair>,
     /// `k`, N/mⁿ.
     pub stiffness: f64,
     /// `n` (1.5: Hertz for spheres).
@@ -151,35 +146,43 @@ impl Default for Contact {
     fn default() -> Self {
         Contact {
             enabled: false,
-            radius: ["left", "right"]
-                .into_iter()
-                .map(|a| (a.to_string(), 0.02))
-                .collect(),
-            // The pads touch at r = 37°. Case IV backs off at 7 s (r ≈ 42.7°, a reference
-            // overlap of 2 · 0.2 (sin 42.7° − sin 37°) = 31 mm) and case III holds 43° (32 mm);
-            // the arms give way by about a quarter, so k = 500 N/m^1.5 gives measured peaks of
-            // 2.0 N (IV) and 1.8 N (III): the headline 2 N (docs/geometry.md).
+            pairs: Vec::new(),
             stiffness: 500.0,
             exponent: 1.5,
-            // e ≈ 1 − α v_in: nearly elastic at the reference's ~3 mm/s closing speed
-            // (e ≈ 0.99), while faster rebounds (tens of mm/s) lose 10–30 % per bounce.
             damping: 5.0,
         }
     }
 }
 
-/// In which frame an external force profile is given.
+/// Two spheres that can touch: one on link `a` (radius `radius_a`, centre at `offset_a` in the
+/// link's frame) and one on link `b`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactPair {
+    pub a: String,
+    pub b: String,
+    /// m.
+    pub radius_a: f64,
+    pub radius_b: f64,
+    /// m, in the link frame.
+    #[serde(default)]
+    pub offset_a: [f64; 3],
+    #[serde(default)]
+    pub offset_b: [f64; 3],
+}
+
+/// In which frame an external wrench is given.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ForceFrame {
-    /// The end-effector frame: the force turns with link 3.
-    Ee,
+    /// The link's frame: the wrench turns with the link.
+    #[serde(alias = "ee")]
+    Link,
     World,
 }
 
 /// When a profile starts: at a time, or when a joint's TRUE position relative to its initial
-/// position first exceeds a threshold (latched). In the joint name, `{arm}` stands for the arm the
-/// profile acts on (so that `arm: both` triggers each arm on its own joint).
+/// position first exceeds a threshold (latched).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(try_from = "StartRaw")]
 pub enum Start {
@@ -206,47 +209,59 @@ impl TryFrom<StartRaw> for Start {
     }
 }
 
-/// An external wrench on an end effector, applied at its origin: `w(t) = s(t − t₀) [F; N]` with
-/// the raised-cosine envelope `s` of [`crate::sim::envelope`] (ramp up over `ramp_s` from the
-/// start `t₀`, ramp down over `ramp_s` from `t₀ + duration_s`).
-///
-/// The default is the case II force: 2 N along the end-effector frame's −z (perpendicular to
-/// link 3 in the arm's plane, down and away from the other arm while the hand is tilted 45°
-/// down: −0.4 N·m at the last joint),
-/// on both arms, from when `<arm>_joint_1` has moved 36.5° (joint 1 carries the main reference
-/// motion).
+impl Default for Start {
+    fn default() -> Self {
+        Start::Time { time_s: 0.0 }
+    }
+}
+
+/// An external wrench on a named link (mujoco_ros2_control's and Gazebo's apply-wrench):
+/// `w(t) = s(t − t₀) [F; N]` applied at `point` (in the link frame), with the raised-cosine
+/// envelope `s` of [`crate::sim::envelope`] (ramp up over `ramp_s` from the start `t₀`, ramp
+/// down over `ramp_s` from `t₀ + duration_s`).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct ExternalForce {
-    /// Arm name, or `both` (every arm).
-    pub arm: String,
+    pub link: String,
+    #[serde(default = "default_frame")]
     pub frame: ForceFrame,
+    /// Point of application in the link frame, m.
+    #[serde(default)]
+    pub point: [f64; 3],
     /// N.
+    #[serde(default)]
     pub force: [f64; 3],
     /// N·m.
+    #[serde(default)]
     pub torque: [f64; 3],
+    #[serde(default)]
     pub start: Start,
     /// s; 0 gives a step.
+    #[serde(default)]
     pub ramp_s: f64,
     /// s from the start to the beginning of the ramp down; none: the force stays on.
+    #[serde(default)]
     pub duration_s: Option<f64>,
 }
 
-impl Default for ExternalForce {
-    fn default() -> Self {
-        ExternalForce {
-            arm: "both".into(),
-            frame: ForceFrame::Ee,
-            force: [0.0, 0.0, -2.0],
-            torque: [0.0; 3],
-            start: Start::Joint {
-                joint: "{arm}_joint_1".into(),
-                above_rad: CASE_II_TRIGGER_RAD,
-            },
-            ramp_s: 0.2,
-            duration_s: None,
-        }
-    }
+fn default_frame() -> ForceFrame {
+    ForceFrame::Link
+}
+
+/// A pure torque (or force, for a prismatic joint) on a named joint, as a disturbance at its
+/// actuator: `τ(t) = s(t − t₀) torque`, with the envelope of [`ExternalForce`].
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointTorque {
+    pub joint: String,
+    /// N·m (N for a prismatic joint).
+    pub torque: f64,
+    #[serde(default)]
+    pub start: Start,
+    #[serde(default)]
+    pub ramp_s: f64,
+    #[serde(default)]
+    pub duration_s: Option<f64>,
 }
 
 /// Measurement noise on the joint positions: uniform in `[−a, a]`, an independent draw per
@@ -274,24 +289,6 @@ impl Default for Noise {
 }
 
 impl SimParams {
-    /// The defaults with the preset of `case` applied.
-    pub fn for_case(case: Case) -> SimParams {
-        SimParams::default().with_case(case)
-    }
-
-    /// Apply the preset of `case`: I and II without contact (the reference would drive the tips
-    /// into each other), II with the default [`ExternalForce`], III and IV with contact and no
-    /// external profile (the reference makes the collision). Replaces `contact.enabled` and
-    /// `external`, keeps the rest.
-    pub fn with_case(mut self, case: Case) -> SimParams {
-        self.contact.enabled = matches!(case, Case::III | Case::IV);
-        self.external = match case {
-            Case::II => vec![ExternalForce::default()],
-            _ => Vec::new(),
-        };
-        self
-    }
-
     /// Read and validate the `sim:` section of a YAML file.
     pub fn load(path: &Path) -> Result<SimParams, ParamError> {
         load_section(path, "sim")
@@ -318,10 +315,18 @@ impl Validate for SimParams {
                 format!("must be at most 0.01 s, got {}", self.dt),
             ));
         }
-        for (arm, q) in &self.initial_positions {
-            for (i, x) in q.iter().enumerate() {
-                check_finite(&format!("{p}.initial_positions.{arm}[{i}]"), *x)?;
+        for (name, q) in &self.initial_positions {
+            match q {
+                PerJoint::Scalar(x) => check_finite(&format!("{p}.initial_positions.{name}"), *x)?,
+                PerJoint::List(v) => {
+                    for (i, x) in v.iter().enumerate() {
+                        check_finite(&format!("{p}.initial_positions.{name}[{i}]"), *x)?;
+                    }
+                }
             }
+        }
+        for (name, x) in &self.locked_joints {
+            check_finite(&format!("{p}.locked_joints.{name}"), *x)?;
         }
         let f = &self.friction;
         for (name, v) in [("viscous", &f.viscous), ("coulomb", &f.coulomb)] {
@@ -336,48 +341,71 @@ impl Validate for SimParams {
         }
         check_positive(&format!("{p}.friction.velocity_scale"), f.velocity_scale)?;
         let c = &self.contact;
-        for (arm, r) in &c.radius {
-            check_positive(&format!("{p}.contact.radius.{arm}"), *r)?;
+        for (i, pair) in c.pairs.iter().enumerate() {
+            let k = format!("{p}.contact.pairs[{i}]");
+            check_positive(&format!("{k}.radius_a"), pair.radius_a)?;
+            check_positive(&format!("{k}.radius_b"), pair.radius_b)?;
+            for (j, x) in pair.offset_a.iter().chain(&pair.offset_b).enumerate() {
+                let which = if j < 3 { "offset_a" } else { "offset_b" };
+                check_finite(&format!("{k}.{which}[{}]", j % 3), *x)?;
+            }
         }
         check_positive(&format!("{p}.contact.stiffness"), c.stiffness)?;
         check_range(&format!("{p}.contact.exponent"), c.exponent, 1.0, 3.0)?;
         check_non_negative(&format!("{p}.contact.damping"), c.damping)?;
         for (i, e) in self.external.iter().enumerate() {
             let k = format!("{p}.external[{i}]");
-            if e.arm.is_empty() {
-                return Err(ParamError::new(
-                    format!("{k}.arm"),
-                    "must name an arm or be `both`",
-                ));
+            if e.link.is_empty() {
+                return Err(ParamError::new(format!("{k}.link"), "must name a link"));
             }
-            for (j, x) in e.force.iter().enumerate() {
-                check_finite(&format!("{k}.force[{j}]"), *x)?;
-            }
-            for (j, x) in e.torque.iter().enumerate() {
-                check_finite(&format!("{k}.torque[{j}]"), *x)?;
-            }
-            match &e.start {
-                Start::Time { time_s } => {
-                    check_non_negative(&format!("{k}.start.time_s"), *time_s)?
-                }
-                Start::Joint { joint, above_rad } => {
-                    if joint.is_empty() {
-                        return Err(ParamError::new(
-                            format!("{k}.start.joint"),
-                            "must name a joint",
-                        ));
-                    }
-                    check_finite(&format!("{k}.start.above_rad"), *above_rad)?;
+            for (name, v) in [
+                ("point", &e.point),
+                ("force", &e.force),
+                ("torque", &e.torque),
+            ] {
+                for (j, x) in v.iter().enumerate() {
+                    check_finite(&format!("{k}.{name}[{j}]"), *x)?;
                 }
             }
-            check_non_negative(&format!("{k}.ramp_s"), e.ramp_s)?;
-            if let Some(d) = e.duration_s {
-                check_non_negative(&format!("{k}.duration_s"), d)?;
+            check_profile(&k, &e.start, e.ramp_s, e.duration_s)?;
+        }
+        for (i, e) in self.joint_torques.iter().enumerate() {
+            let k = format!("{p}.joint_torques[{i}]");
+            if e.joint.is_empty() {
+                return Err(ParamError::new(format!("{k}.joint"), "must name a joint"));
             }
+            check_finite(&format!("{k}.torque"), e.torque)?;
+            check_profile(&k, &e.start, e.ramp_s, e.duration_s)?;
         }
         let n = &self.noise;
         check_non_negative(&format!("{p}.noise.amplitude_rad"), n.amplitude_rad)?;
         check_positive(&format!("{p}.noise.hold_s"), n.hold_s)?;
         Ok(())
     }
+}
+
+/// The timing of a profile: a start, a ramp, a duration.
+fn check_profile(
+    k: &str,
+    start: &Start,
+    ramp_s: f64,
+    duration_s: Option<f64>,
+) -> Result<(), ParamError> {
+    match start {
+        Start::Time { time_s } => check_non_negative(&format!("{k}.start.time_s"), *time_s)?,
+        Start::Joint { joint, above_rad } => {
+            if joint.is_empty() {
+                return Err(ParamError::new(
+                    format!("{k}.start.joint"),
+                    "must name a joint",
+                ));
+            }
+            check_finite(&format!("{k}.start.above_rad"), *above_rad)?;
+        }
+    }
+    check_non_negative(&format!("{k}.ramp_s"), ramp_s)?;
+    if let Some(d) = duration_s {
+        check_non_negative(&format!("{k}.duration_s"), d)?;
+    }
+    Ok(())
 }

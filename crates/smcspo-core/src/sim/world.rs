@@ -2,10 +2,11 @@
 //! sensor noise, advanced together by one [`World::step`] call (MuJoCo's `mj_step`).
 
 use super::forces::{envelope, friction, hunt_crossley};
-use super::params::{ForceFrame, Integrator, SimParams, Start, HOME};
-use crate::model::{self, ChainData, LinkFrame, Model, WorldFrame, Wrench};
+use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
+use crate::model::spatial::{stack, Pose};
+use crate::model::{self, Attach, ChainData, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
-use nalgebra::Vector3;
+use nalgebra::{Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -40,8 +41,10 @@ pub enum SimError {
 /// Ground truth of one arm at the current state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ArmTruth {
-    /// What the environment (contact + external profiles) exerts on the end effector, at its
+    /// What the environment (contact + external wrenches) exerts on the arm's last body (the
+    /// hand: the tip link and everything fixed or locked to it), moved to the end effector's
     /// origin, in the end-effector frame: `[Rᵀ F; Rᵀ N]` with `R` the end effector's orientation.
+    /// Wrenches on other links of the arm appear in [`GroundTruth::external_torque`] only.
     pub wrench_ee: Wrench<LinkFrame>,
     /// The same wrench in the world frame.
     pub wrench_world: Wrench<WorldFrame>,
@@ -59,8 +62,9 @@ pub struct ArmTruth {
 #[derive(Clone, Debug, PartialEq)]
 pub struct GroundTruth {
     pub time: f64,
-    /// True external joint torque per joint (model order): `τ_ext = Jᵀ [F; N]` per arm, with the
-    /// world-frame end-effector Jacobian (linear rows first) and wrench.
+    /// True external joint torque per joint (model order): `τ_ext = Jᵀ [F; N]` of the hand's
+    /// wrench (world-frame end-effector Jacobian, linear rows first), plus `Sⱼᵀ f_k` for a wrench
+    /// `f_k` on any other body `k ≥ j` of the arm, plus the joint torque disturbances.
     pub external_torque: Vec<f64>,
     /// The command after saturation, N·m.
     pub applied_effort: Vec<f64>,
@@ -82,13 +86,20 @@ enum Trigger {
     },
 }
 
-/// An external profile resolved against the model, acting on one arm.
-#[derive(Clone, Debug)]
-struct Profile {
-    arm: usize,
-    frame: ForceFrame,
-    force: Vector3<f64>,
-    torque: Vector3<f64>,
+/// A point fixed to a link, resolved against the model.
+#[derive(Clone, Copy, Debug)]
+struct LinkPoint {
+    attach: Attach,
+    /// Pose of the point's frame in the carrier's frame (the world's for [`Attach::World`]).
+    pose: Pose,
+    /// The point is the arm's end-effector origin: use the end-effector pose as computed by
+    /// forward kinematics (the same bits as before links could be named).
+    is_tip: bool,
+}
+
+/// When and how strongly a profile acts.
+#[derive(Clone, Copy, Debug)]
+struct Timing {
     trigger: Trigger,
     /// Start `t₀`: fixed for time triggers, latched for joint triggers.
     t_start: Option<f64>,
@@ -97,21 +108,49 @@ struct Profile {
     duration: Option<f64>,
 }
 
+impl Timing {
+    fn envelope(&self, t: f64) -> f64 {
+        self.t_start
+            .map_or(0.0, |t0| envelope(t - t0, self.ramp, self.duration))
+    }
+}
+
+/// An external wrench resolved against the model.
+#[derive(Clone, Debug)]
+struct Profile {
+    at: LinkPoint,
+    frame: ForceFrame,
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+    timing: Timing,
+}
+
+/// A joint torque disturbance resolved against the model.
+#[derive(Clone, Debug)]
+struct JointProfile {
+    index: usize,
+    torque: f64,
+    timing: Timing,
+}
+
 #[derive(Clone, Debug)]
 struct ContactModel {
     k: f64,
     n: f64,
     alpha: f64,
-    radius: Vec<f64>,
-    pairs: Vec<(usize, usize)>,
+    /// `(a, radius a, b, radius b)`.
+    pairs: Vec<(LinkPoint, f64, LinkPoint, f64)>,
 }
 
 /// Per-arm scratch of one force evaluation.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 struct ArmForces {
-    wrench: Wrench<WorldFrame>,
+    /// The wrench on each body (world frame) about its reference point: the end-effector
+    /// origin for the last body, the body frame's origin for the others.
+    body: Vec<Wrench<WorldFrame>>,
+    /// Some wrench acts on a body before the last.
+    inner_loaded: bool,
     loaded: bool,
-    pos: Vector3<f64>,
     contact_active: bool,
     external_active: bool,
     contact_force: f64,
@@ -126,11 +165,16 @@ struct Engine {
     off: Vec<usize>,
     contact: Option<ContactModel>,
     profiles: Vec<Profile>,
+    joint_profiles: Vec<JointProfile>,
     viscous: Vec<f64>,
     coulomb: Vec<f64>,
     velocity_scale: f64,
     arms: Vec<ArmForces>,
     tau: Vec<f64>,
+    /// World-origin spatial force per body for [`model::aba_after_fk_bodies`].
+    f_bodies: Vec<Vec<Vector6<f64>>>,
+    /// Joint torque disturbances at the current evaluation, model order.
+    disturbance: Vec<f64>,
     /// The configuration `data[i]`'s kinematics are for (valid if `fk_valid[i]`): the state
     /// after a step is both the last truth evaluation and the next step's first RK4 stage.
     fk_q: Vec<f64>,
@@ -157,92 +201,169 @@ impl Engine {
         self.fk_valid[i] = true;
     }
 
+    fn timings_mut(&mut self) -> impl Iterator<Item = &mut Timing> {
+        self.profiles
+            .iter_mut()
+            .map(|p| &mut p.timing)
+            .chain(self.joint_profiles.iter_mut().map(|p| &mut p.timing))
+    }
+
     /// Forget the cached kinematics (after a model call that ran its own FK).
     fn invalidate_fk(&mut self) {
         self.fk_valid.fill(false);
     }
 
-    /// Contact and external wrenches on every end effector at `(t, q, v)`, into `self.arms`.
-    /// Leaves every arm's kinematics at `q` in `data`.
+    /// World pose of a link point (kinematics current).
+    #[inline]
+    fn place(&self, p: &LinkPoint) -> Pose {
+        match p.attach {
+            Attach::World => p.pose,
+            Attach::Body { arm, .. } if p.is_tip => self.data[arm].o_m_tip,
+            Attach::Body { arm, body } => self.data[arm].o_m_i[body].compose(&p.pose),
+        }
+    }
+
+    /// World velocity of a link point at world position `x`.
+    #[inline]
+    fn point_velocity(&self, p: &LinkPoint, x: &Vector3<f64>, v: &[f64]) -> Vector3<f64> {
+        match p.attach {
+            Attach::World => Vector3::zeros(),
+            Attach::Body { arm, body } => {
+                let r = self.off[arm]..self.off[arm + 1];
+                model::point_velocity_after_fk(&self.data[arm], body, x, &v[r])
+            }
+        }
+    }
+
+    /// Add a wrench (world frame, force `f` at world point `x`, couple `n`) to what `at` is on.
+    #[inline]
+    fn add_wrench(&mut self, at: &LinkPoint, x: &Vector3<f64>, f: &Vector3<f64>, n: &Vector3<f64>) {
+        let Attach::Body { arm, body } = at.attach else {
+            return;
+        };
+        let last = self.model.chains[arm].nv() - 1;
+        let data = &self.data[arm];
+        let a = &mut self.arms[arm];
+        let w = &mut a.body[body];
+        w.force += f;
+        if at.is_tip {
+            w.torque += n;
+        } else {
+            let reference = if body == last {
+                data.o_m_tip.trans
+            } else {
+                data.o_m_i[body].trans
+            };
+            w.torque += n + (x - reference).cross(f);
+        }
+        a.loaded = true;
+        a.inner_loaded |= body != last;
+    }
+
+    /// Contact and external wrenches on every body at `(t, q, v)`, into `self.arms`, and the
+    /// joint disturbances into `self.disturbance`. Leaves every arm's kinematics at `q`.
     fn wrenches(&mut self, t: f64, q: &[f64], v: &[f64]) {
         for i in 0..self.arms.len() {
             self.ensure_fk(i, q);
-            self.arms[i] = ArmForces {
-                pos: self.data[i].o_m_tip.trans,
-                ..ArmForces::default()
-            };
+            let a = &mut self.arms[i];
+            a.body.fill(Wrench::ZERO);
+            a.inner_loaded = false;
+            a.loaded = false;
+            a.contact_active = false;
+            a.external_active = false;
+            a.contact_force = 0.0;
+            a.penetration = 0.0;
         }
-        if let Some(c) = &self.contact {
-            for &(a, b) in &c.pairs {
-                let d = self.arms[b].pos - self.arms[a].pos;
+        if let Some(c) = self.contact.take() {
+            for (pa, ra, pb, rb) in &c.pairs {
+                let xa = self.place(pa).trans;
+                let xb = self.place(pb).trans;
+                let d = xb - xa;
                 let dist = d.norm();
-                let delta = c.radius[a] + c.radius[b] - dist;
+                let delta = ra + rb - dist;
                 if delta <= 0.0 {
                     continue;
                 }
                 // Coincident centres leave the normal undefined: push along world x (a → b).
                 let n = if dist > 1e-12 { d / dist } else { Vector3::x() };
                 let delta_dot = if c.alpha > 0.0 {
-                    let vel = |i: usize| {
-                        let r = self.off[i]..self.off[i + 1];
-                        model::ee_velocity_after_fk(&self.model.chains[i], &self.data[i], &v[r]).0
-                    };
-                    -n.dot(&(vel(b) - vel(a)))
+                    let va = self.point_velocity(pa, &xa, v);
+                    let vb = self.point_velocity(pb, &xb, v);
+                    -n.dot(&(vb - va))
                 } else {
                     0.0
                 };
                 let f = hunt_crossley(c.k, c.n, c.alpha, delta, delta_dot);
-                for (arm, sign) in [(a, -1.0), (b, 1.0)] {
-                    let s = &mut self.arms[arm];
-                    s.wrench.force += n * (sign * f);
-                    s.loaded = true;
-                    s.contact_active = true;
-                    s.contact_force += f;
-                    s.penetration = s.penetration.max(delta);
+                for (p, x, sign) in [(pa, xa, -1.0), (pb, xb, 1.0)] {
+                    self.add_wrench(p, &x, &(n * (sign * f)), &Vector3::zeros());
+                    if let Attach::Body { arm, .. } = p.attach {
+                        let s = &mut self.arms[arm];
+                        s.contact_active = true;
+                        s.contact_force += f;
+                        s.penetration = s.penetration.max(delta);
+                    }
                 }
             }
+            self.contact = Some(c);
         }
-        for p in &self.profiles {
-            let Some(t0) = p.t_start else { continue };
-            let s = envelope(t - t0, p.ramp, p.duration);
+        for k in 0..self.profiles.len() {
+            let p = &self.profiles[k];
+            let s = p.timing.envelope(t);
             if s <= 0.0 {
                 continue;
             }
-            let i = p.arm;
+            let pose = self.place(&p.at);
             let (f, n) = match p.frame {
                 ForceFrame::World => (p.force, p.torque),
-                ForceFrame::Ee => {
-                    let rot = &self.data[i].o_m_tip.rot;
-                    (rot * p.force, rot * p.torque)
-                }
+                ForceFrame::Link => (pose.rot * p.force, pose.rot * p.torque),
             };
-            let a = &mut self.arms[i];
-            a.wrench.force += f * s;
-            a.wrench.torque += n * s;
-            a.loaded = true;
-            a.external_active = true;
+            let at = p.at;
+            self.add_wrench(&at, &pose.trans, &(f * s), &(n * s));
+            if let Attach::Body { arm, .. } = at.attach {
+                self.arms[arm].external_active = true;
+            }
+        }
+        if !self.joint_profiles.is_empty() {
+            self.disturbance.fill(0.0);
+            for p in &self.joint_profiles {
+                self.disturbance[p.index] += p.torque * p.timing.envelope(t);
+            }
         }
     }
 
-    /// `q̈ = ABA(q, v, sat(τ_cmd) + τ_f(v), w_ext(t, q, v))` for every arm, into `out`.
+    /// `q̈ = ABA(q, v, sat(τ_cmd) + τ_f(v) + τ_d(t), w_ext(t, q, v))` for every arm, into `out`.
     fn accel(&mut self, t: f64, q: &[f64], v: &[f64], cmd: &[f64], out: &mut [f64]) {
         self.wrenches(t, q, v);
         for j in 0..q.len() {
             self.tau[j] =
                 cmd[j] + friction(self.viscous[j], self.coulomb[j], self.velocity_scale, v[j]);
         }
+        if !self.joint_profiles.is_empty() {
+            for (t, d) in self.tau.iter_mut().zip(&self.disturbance) {
+                *t += d;
+            }
+        }
         for (i, chain) in self.model.chains.iter().enumerate() {
             let r = self.off[i]..self.off[i + 1];
             let a = &self.arms[i];
-            let w = a.loaded.then_some(&a.wrench);
+            let (v, tau) = (&v[r.clone()], &self.tau[r.clone()]);
             // `wrenches` has placed every arm at q.
-            let ddq = model::aba_after_fk(
-                chain,
-                &mut self.data[i],
-                &v[r.clone()],
-                &self.tau[r.clone()],
-                w,
-            );
+            let ddq = if a.inner_loaded {
+                let data = &self.data[i];
+                let last = chain.nv() - 1;
+                for (b, (f, w)) in self.f_bodies[i].iter_mut().zip(&a.body).enumerate() {
+                    let reference = if b == last {
+                        data.o_m_tip.trans
+                    } else {
+                        data.o_m_i[b].trans
+                    };
+                    *f = stack(&(w.torque + reference.cross(&w.force)), &w.force);
+                }
+                model::aba_after_fk_bodies(chain, &mut self.data[i], v, tau, &self.f_bodies[i])
+            } else {
+                let w = a.loaded.then(|| a.body[chain.nv() - 1]);
+                model::aba_after_fk(chain, &mut self.data[i], v, tau, w.as_ref())
+            };
             out[r].copy_from_slice(ddq.as_slice());
         }
     }
@@ -314,134 +435,128 @@ pub struct World {
 impl World {
     /// Build the world; checks `params` (ranges, and arm and joint names and list lengths
     /// against `model`) and starts at the initial positions at rest with a zero command.
-    pub fn new(model: Model, params: SimParams) -> Result<World, SimError> {
+    pub fn new(mut model: Model, params: SimParams) -> Result<World, SimError> {
         params.validate()?;
+        for (name, q) in &params.locked_joints {
+            model
+                .set_locked(name, *q)
+                .map_err(|e| ParamError::new(format!("sim.locked_joints.{name}"), e.to_string()))?;
+        }
         let nv = model.nv();
         let arm_nv: Vec<usize> = model.chains.iter().map(|c| c.nv()).collect();
         let mut off = vec![0];
         for n in &arm_nv {
             off.push(off.last().copied().unwrap_or(0) + n);
         }
-        let arm_names: Vec<&str> = model.chains.iter().map(|c| c.name.as_str()).collect();
         let joint_names = model.joint_names();
-        let unknown_arm = |key: String, arm: &str| {
-            ParamError::new(
-                key,
-                format!(
-                    "no arm '{arm}' in the model (arms: {})",
-                    arm_names.join(", ")
-                ),
-            )
-        };
-
-        for arm in params.initial_positions.keys() {
-            if model.chain_index(arm).is_none() {
-                return Err(unknown_arm(format!("sim.initial_positions.{arm}"), arm).into());
-            }
-        }
-        let mut q0 = Vec::with_capacity(nv);
-        for c in &model.chains {
-            let key = format!("sim.initial_positions.{}", c.name);
-            match params.initial_positions.get(&c.name) {
-                Some(q) if q.len() == c.nv() => q0.extend_from_slice(q),
-                Some(q) => {
-                    return Err(ParamError::new(
-                        key,
-                        format!("expected {} values, got {}", c.nv(), q.len()),
-                    )
-                    .into())
-                }
-                None if c.nv() == HOME.len() => q0.extend_from_slice(&HOME),
-                None => {
-                    return Err(ParamError::new(key, "missing (no default for this arm)").into())
-                }
-            }
-        }
-
+        let q0 = initial_positions(&model, &params.initial_positions)?;
         let f = &params.friction;
         let viscous = f.viscous.expand("sim.friction.viscous", &arm_nv)?;
         let coulomb = f.coulomb.expand("sim.friction.coulomb", &arm_nv)?;
-
+        let point = |key: String, link: &str, offset: [f64; 3]| -> Result<LinkPoint, ParamError> {
+            let (attach, pose) = model
+                .link_placement(link)
+                .ok_or_else(|| ParamError::new(key, format!("no link '{link}' in the model")))?;
+            let is_tip = offset == [0.0; 3]
+                && matches!(attach, Attach::Body { arm, .. } if model.chains[arm].tip_link == link);
+            Ok(LinkPoint {
+                attach,
+                pose: pose.compose(&Pose::translation(Vector3::from(offset))),
+                is_tip,
+            })
+        };
         let contact = if params.contact.enabled {
             let c = &params.contact;
-            for arm in c.radius.keys() {
-                if model.chain_index(arm).is_none() {
-                    return Err(unknown_arm(format!("sim.contact.radius.{arm}"), arm).into());
+            let mut pairs = Vec::with_capacity(c.pairs.len());
+            for (i, pair) in c.pairs.iter().enumerate() {
+                let k = format!("sim.contact.pairs[{i}]");
+                let a = point(format!("{k}.a"), &pair.a, pair.offset_a)?;
+                let b = point(format!("{k}.b"), &pair.b, pair.offset_b)?;
+                if a.attach == b.attach {
+                    return Err(ParamError::new(
+                        k,
+                        format!(
+                            "'{}' and '{}' are carried by the same body: they cannot touch",
+                            pair.a, pair.b
+                        ),
+                    )
+                    .into());
                 }
-            }
-            if model.chains.len() < 2 {
-                return Err(
-                    ParamError::new("sim.contact.enabled", "needs at least two arms").into(),
-                );
-            }
-            let mut pairs = Vec::new();
-            for a in 0..model.chains.len() {
-                for b in a + 1..model.chains.len() {
-                    pairs.push((a, b));
-                }
+                pairs.push((a, pair.radius_a, b, pair.radius_b));
             }
             Some(ContactModel {
                 k: c.stiffness,
                 n: c.exponent,
                 alpha: c.damping,
-                // The URDF's contact pads are 2 cm spheres.
-                radius: model
-                    .chains
-                    .iter()
-                    .map(|ch| c.radius.get(&ch.name).copied().unwrap_or(0.02))
-                    .collect(),
                 pairs,
             })
         } else {
             None
         };
-
-        let mut profiles = Vec::new();
-        for (k, e) in params.external.iter().enumerate() {
-            let arms: Vec<usize> = if e.arm == "both" {
-                (0..model.chains.len()).collect()
-            } else {
-                match model.chain_index(&e.arm) {
-                    Some(i) => vec![i],
-                    None => {
-                        return Err(unknown_arm(format!("sim.external[{k}].arm"), &e.arm).into())
-                    }
+        let timing = |key: &str, start: &Start, ramp: f64, duration: Option<f64>| {
+            let (trigger, t_start) = match start {
+                Start::Time { time_s } => (Trigger::Time, Some(*time_s)),
+                Start::Joint { joint, above_rad } => {
+                    let Some(index) = joint_names.iter().position(|j| j == joint) else {
+                        return Err(ParamError::new(
+                            format!("{key}.start.joint"),
+                            format!("no joint '{joint}' in the model's arms"),
+                        ));
+                    };
+                    let trig = Trigger::Joint {
+                        index,
+                        q0: q0[index],
+                        above: *above_rad,
+                    };
+                    (trig, None)
                 }
             };
-            for arm in arms {
-                let (trigger, t_start) = match &e.start {
-                    Start::Time { time_s } => (Trigger::Time, Some(*time_s)),
-                    Start::Joint { joint, above_rad } => {
-                        let name = joint.replace("{arm}", &model.chains[arm].name);
-                        let Some(index) = joint_names.iter().position(|j| *j == name) else {
-                            return Err(ParamError::new(
-                                format!("sim.external[{k}].start.joint"),
-                                format!("no joint '{name}' in the model"),
-                            )
-                            .into());
-                        };
-                        let trig = Trigger::Joint {
-                            index,
-                            q0: q0[index],
-                            above: *above_rad,
-                        };
-                        (trig, None)
-                    }
-                };
-                profiles.push(Profile {
-                    arm,
-                    frame: e.frame,
-                    force: Vector3::from(e.force),
-                    torque: Vector3::from(e.torque),
-                    trigger,
-                    t_start,
-                    t_start_initial: t_start,
-                    ramp: e.ramp_s,
-                    duration: e.duration_s,
-                });
+            Ok(Timing {
+                trigger,
+                t_start,
+                t_start_initial: t_start,
+                ramp,
+                duration,
+            })
+        };
+        let mut profiles = Vec::with_capacity(params.external.len());
+        for (k, e) in params.external.iter().enumerate() {
+            let key = format!("sim.external[{k}]");
+            let at = point(format!("{key}.link"), &e.link, e.point)?;
+            if at.attach == Attach::World {
+                return Err(ParamError::new(
+                    format!("{key}.link"),
+                    format!(
+                        "'{}' is fixed to the world: a wrench on it moves nothing",
+                        e.link
+                    ),
+                )
+                .into());
             }
+            profiles.push(Profile {
+                at,
+                frame: e.frame,
+                force: Vector3::from(e.force),
+                torque: Vector3::from(e.torque),
+                timing: timing(&key, &e.start, e.ramp_s, e.duration_s)?,
+            });
         }
-
+        let mut joint_profiles = Vec::with_capacity(params.joint_torques.len());
+        for (k, e) in params.joint_torques.iter().enumerate() {
+            let key = format!("sim.joint_torques[{k}]");
+            let Some(index) = joint_names.iter().position(|j| *j == e.joint) else {
+                return Err(ParamError::new(
+                    format!("{key}.joint"),
+                    format!("no joint '{}' in the model's arms", e.joint),
+                )
+                .into());
+            };
+            joint_profiles.push(JointProfile {
+                index,
+                torque: e.torque,
+                timing: timing(&key, &e.start, e.ramp_s, e.duration_s)?,
+            });
+        }
         let effort = model
             .chains
             .iter()
@@ -453,11 +568,20 @@ impl World {
             off,
             contact,
             profiles,
+            joint_profiles,
             viscous,
             coulomb,
             velocity_scale: f.velocity_scale,
-            arms: vec![ArmForces::default(); n_arms],
+            arms: arm_nv
+                .iter()
+                .map(|&n| ArmForces {
+                    body: vec![Wrench::ZERO; n],
+                    ..ArmForces::default()
+                })
+                .collect(),
             tau: vec![0.0; nv],
+            f_bodies: arm_nv.iter().map(|&n| vec![Vector6::zeros(); n]).collect(),
+            disturbance: vec![0.0; nv],
             fk_q: vec![0.0; nv],
             fk_valid: vec![false; n_arms],
             model,
@@ -513,8 +637,8 @@ impl World {
         self.cmd.fill(0.0);
         self.steps = 0;
         self.frozen = None;
-        for p in &mut self.eng.profiles {
-            p.t_start = p.t_start_initial;
+        for t in self.eng.timings_mut() {
+            t.t_start = t.t_start_initial;
         }
         self.noise.reset();
         self.settle();
@@ -650,9 +774,10 @@ impl World {
     /// Bookkeeping at an accepted state: latch joint triggers, then ground truth and noise.
     fn settle(&mut self) {
         let t = self.time();
-        for p in &mut self.eng.profiles {
+        let q = &self.q;
+        for p in self.eng.timings_mut() {
             if let (Trigger::Joint { index, q0, above }, None) = (p.trigger, p.t_start) {
-                if self.q[index] - q0 > above {
+                if q[index] - q0 > above {
                     p.t_start = Some(t);
                 }
             }
@@ -686,11 +811,13 @@ impl World {
         for (i, chain) in eng.model.chains.iter().enumerate() {
             let r = eng.off[i]..eng.off[i + 1];
             let f = &eng.arms[i];
+            let last = chain.nv() - 1;
+            let hand = f.body[last];
             let out = &mut truth.arms[i];
             // `wrenches` left the kinematics at self.q.
             *out = ArmTruth {
                 wrench_ee: Wrench::ZERO,
-                wrench_world: f.wrench,
+                wrench_world: hand,
                 contact_active: f.contact_active,
                 external_active: f.external_active,
                 contact_force_n: f.contact_force,
@@ -699,17 +826,32 @@ impl World {
             let tau = &mut truth.external_torque[r.clone()];
             if !f.loaded {
                 tau.fill(0.0);
-                continue;
+            } else {
+                let data = &mut eng.data[i];
+                let jac = model::jacobian_after_fk(chain, data);
+                for (c, tc) in tau.iter_mut().enumerate() {
+                    let col = jac.column(c);
+                    *tc = (0..3)
+                        .map(|k| col[k] * hand.force[k] + col[k + 3] * hand.torque[k])
+                        .sum();
+                }
+                if f.inner_loaded {
+                    // τⱼ += Sⱼᵀ f_k for every body k ≥ j before the last (world-origin forces).
+                    for (k, w) in f.body[..last].iter().enumerate() {
+                        let x = data.o_m_i[k].trans;
+                        let fk = stack(&(w.torque + x.cross(&w.force)), &w.force);
+                        for (j, tj) in tau.iter_mut().enumerate().take(k + 1) {
+                            *tj += data.o_m_i[j].act_motion(&data.s[j]).dot(&fk);
+                        }
+                    }
+                }
+                out.wrench_ee = hand.in_link(&data.o_m_tip.rot);
             }
-            let data = &mut eng.data[i];
-            let jac = model::jacobian_after_fk(chain, data);
-            for (c, tc) in tau.iter_mut().enumerate() {
-                let col = jac.column(c);
-                *tc = (0..3)
-                    .map(|k| col[k] * f.wrench.force[k] + col[k + 3] * f.wrench.torque[k])
-                    .sum();
+            if !eng.joint_profiles.is_empty() {
+                for (tj, d) in tau.iter_mut().zip(&eng.disturbance[r]) {
+                    *tj += d;
+                }
             }
-            out.wrench_ee = f.wrench.in_link(&data.o_m_tip.rot);
         }
     }
 
@@ -802,4 +944,67 @@ impl World {
         eng.invalidate_fk();
         e
     }
+}
+
+/// Initial positions: 0 clamped into each joint's limits, then `given` (an arm name → one value
+/// per joint, or a joint name → one value).
+pub fn initial_positions(
+    model: &Model,
+    given: &std::collections::BTreeMap<String, PerJoint>,
+) -> Result<Vec<f64>, ParamError> {
+    let mut q0: Vec<f64> = model
+        .chains
+        .iter()
+        .flat_map(|c| {
+            c.joints
+                .iter()
+                .map(|j| 0.0f64.clamp(j.limits.lower, j.limits.upper))
+        })
+        .collect();
+    let names = model.joint_names();
+    let mut off = 0;
+    let offsets: Vec<usize> = model
+        .chains
+        .iter()
+        .map(|c| {
+            let o = off;
+            off += c.nv();
+            o
+        })
+        .collect();
+    for (name, value) in given {
+        let key = format!("sim.initial_positions.{name}");
+        if let Some(a) = model.chain_index(name) {
+            let n = model.chains[a].nv();
+            let v = value.values();
+            if v.len() != n {
+                return Err(ParamError::new(
+                    key,
+                    format!("arm '{name}' has {n} joints, got {} values", v.len()),
+                ));
+            }
+            q0[offsets[a]..offsets[a] + n].copy_from_slice(v);
+        } else if let Some(j) = names.iter().position(|j| j == name) {
+            match value {
+                PerJoint::Scalar(x) => q0[j] = *x,
+                PerJoint::List(_) => {
+                    return Err(ParamError::new(key, "a joint takes one value, not a list"))
+                }
+            }
+        } else {
+            return Err(ParamError::new(
+                key,
+                format!(
+                    "no arm or joint '{name}' in the model (arms: {})",
+                    model
+                        .chains
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(q0)
 }
