@@ -34,3 +34,5 @@ dual_arm_sim:
     loop_period: 0.0
     # lockstep: joint_states subscribers to wait for before the first step
     lockstep_subscribers: 1
+    # ramp (s) of a wrench set on ~/apply_wrench or released by ~/clear_wrenches
+    apply_wrench_ramp: 0.1

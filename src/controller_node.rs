@@ -23,7 +23,7 @@ use smcspo_core::control::{
     estimator::EstimatorKind, ControlParams, Controller, Decoupling, EPS0_RANGE, EPS_RANGE,
     LAMBDA_D_RANGE,
 };
-use smcspo_core::joints::{joint_order, JointInput};
+use smcspo_core::joints::{joint_order, JointInput, LockedInput};
 use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
 use smcspo_core::supervise::{
@@ -209,8 +209,9 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         .map_err(|e| e.to_string())?;
     let preset = node_common::load_preset(&cfg.common.scenario)?;
     let robot = cfg.common.robot.resolve(&preset)?;
-    let model = robot_description::load_model(&robot, &desc_sub).await?;
+    let mut model = robot_description::load_model(&robot, &desc_sub).await?;
     drop(desc_sub);
+    node_common::apply_locked(&mut model, &cfg.common.locked_joints)?;
     let model_joints = model.joint_names();
     let joints = match cfg.common.robot.joints.as_slice() {
         [] => model_joints.clone(),
@@ -273,6 +274,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let live = node.live_params().clone();
     let mut seen_gen = live.generation();
     let mut input = JointInput::new(model_joints.clone());
+    // Locked joints (fingers) that joint_states reports: the model follows them.
+    let mut locked_in = LockedInput::new(&model);
     let mut q = vec![0.0; model_joints.len()];
     let mut qd = vec![0.0; model_joints.len()];
     let mut effort_buf = vec![0.0; order.len()];
@@ -315,6 +318,9 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                         continue;
                     }
                     let has_v = input.velocities(&sample, &mut qd);
+                    locked_in.read(&sample, |i, q| {
+                        sup.controller_mut().set_locked(i, q);
+                    });
                     let stamp = msg.header.stamp;
                     let step = match sup.on_measurement(now(), time_to_secs_f64(stamp), &q, has_v.then_some(&qd[..])) {
                         Ok(s) => s,

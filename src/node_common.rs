@@ -12,6 +12,8 @@ pub struct NodeCommon {
     /// The preset (a name in params/scenarios/ or a path): the robot unless given, the
     /// controller's reference, the simulator's initial positions, contacts and forces.
     pub scenario: String,
+    /// Positions of locked joints (moving joints on no arm's path) as `NAME=VALUE`.
+    pub locked_joints: Vec<String>,
     pub cpu_dma_latency_us: i64,
 }
 
@@ -20,6 +22,7 @@ impl NodeCommon {
         NodeCommon {
             robot: RobotSource::package_default(),
             scenario: "IV".into(),
+            locked_joints: Vec::new(),
             cpu_dma_latency_us: 0,
         }
     }
@@ -47,7 +50,7 @@ macro_rules! has_common {
 }
 
 /// The shared rows of a node's parameter table.
-pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
+pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
     [
         ParamDef::<C>::new(
             "robot_description_file",
@@ -90,6 +93,17 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 5] {
             },
         ),
         ParamDef::<C>::new(
+            "locked_joints",
+            "NAME=VALUE positions of joints on no arm's path (fingers; default 0 in limits)",
+            |c| ParameterValue::StringArray(c.common().locked_joints.clone()),
+            |c, v| {
+                let l = value::strings(v)?;
+                parse_locked(&l)?;
+                c.common_mut().locked_joints = l;
+                Ok(())
+            },
+        ),
+        ParamDef::<C>::new(
             ros2_infra::latency::PARAM,
             ros2_infra::latency::DESCRIPTION,
             |c| ParameterValue::Integer(c.common().cpu_dma_latency_us),
@@ -115,4 +129,36 @@ pub fn load_preset(scenario: &str) -> Result<smcspo_core::scenario::Preset, Stri
         ));
     }
     Ok(p)
+}
+
+/// `NAME=VALUE` entries of `locked_joints`: each a name and a finite number.
+pub fn parse_locked(entries: &[String]) -> Result<Vec<(String, f64)>, String> {
+    entries
+        .iter()
+        .map(|e| {
+            let (n, v) = e
+                .split_once('=')
+                .ok_or_else(|| format!("'{e}' is not NAME=VALUE"))?;
+            let x: f64 = v
+                .trim()
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| format!("'{e}': '{}' is not a finite number", v.trim()))?;
+            Ok((n.trim().to_string(), x))
+        })
+        .collect()
+}
+
+/// Apply `locked_joints` to `model`; an unknown name is an error naming the parameter.
+pub fn apply_locked(
+    model: &mut smcspo_core::model::Model,
+    entries: &[String],
+) -> Result<(), String> {
+    for (name, q) in parse_locked(entries).map_err(|e| format!("parameter 'locked_joints': {e}"))? {
+        model
+            .set_locked(&name, q)
+            .map_err(|e| format!("parameter 'locked_joints': {e}"))?;
+    }
+    Ok(())
 }

@@ -22,7 +22,7 @@ use ros2_infra::{qos, warn_rate_limited};
 use smcspo_core::joints::{command_to_model, joint_order};
 use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
-use smcspo_core::sim::{SimParams, World};
+use smcspo_core::sim::{ForceFrame, SimParams, World};
 use smcspo_core::supervise::sim_loop::COMMAND_TIMEOUT_RANGE;
 use smcspo_core::supervise::{SimEvent, SimLoop, SimLoopParams, SimSink};
 use std::time::{Duration, Instant};
@@ -76,6 +76,8 @@ pub struct SimConfig {
     pub loop_period_s: f64,
     pub stats_file: String,
     pub lockstep_subscribers: i64,
+    /// Ramp of a wrench set on `~/apply_wrench` or released by `~/clear_wrenches`, s.
+    pub apply_wrench_ramp_s: f64,
 }
 
 crate::has_common!(SimConfig);
@@ -97,6 +99,7 @@ impl SimConfig {
             loop_period_s: loop_defaults.loop_period_s,
             stats_file: String::new(),
             lockstep_subscribers: 1,
+            apply_wrench_ramp_s: 0.1,
         })
     }
 
@@ -192,6 +195,19 @@ static OWN: &[Row] = &[
         },
     )
     .range(Some(Range::Integer { min: 0, max: 100 })),
+    Row::new(
+        "apply_wrench_ramp",
+        "ramp (s) of a wrench set on ~/apply_wrench or released by ~/clear_wrenches",
+        |c| ParameterValue::Double(c.apply_wrench_ramp_s),
+        |c, v| {
+            c.apply_wrench_ramp_s = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Double {
+        min: 0.0,
+        max: 10.0,
+    })),
 ];
 
 pub static PARAMS: ParamTable<SimConfig> = ParamTable {
@@ -387,6 +403,11 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
     let mut params =
         scenario::sim_params(&preset, std::path::Path::new(&cfg.sim_params_file), None)?;
     params.noise.enabled = cfg.sim.noise.enabled;
+    for (name, q) in node_common::parse_locked(&cfg.common.locked_joints)
+        .map_err(|e| format!("parameter 'locked_joints': {e}"))?
+    {
+        params.locked_joints.insert(name, q);
+    }
     let world = World::new(model.clone(), params).map_err(|e| e.to_string())?;
     let steps_per_publish = ((1.0 / (cfg.rate_hz * world.dt())).round() as u64).max(1);
     let dt = world.dt();
@@ -433,6 +454,14 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
         .create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION)
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    // Live wrenches (Gazebo's persistent apply-wrench): header.frame_id names the link, the
+    // wrench is in that link's frame at its origin, held until replaced; zero releases it.
+    let wrench_sub = node
+        .create_subscription::<WrenchStamped>("~/apply_wrench", qos::SUBSCRIPTION)
+        .map_err(e)?;
+    let clear_srv = node
+        .create_service::<Trigger>("~/clear_wrenches")
+        .map_err(e)?;
     node.start_spinner().map_err(e)?;
     // Held from here (start-up checks passed) until the node exits.
     let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
@@ -492,6 +521,11 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
         let mut cmds = std::pin::pin!(cmds);
         let reqs = reset_srv.receive_request_stream();
         let mut reqs = std::pin::pin!(reqs);
+        let wrenches = wrench_sub.async_stream();
+        let mut wrenches = std::pin::pin!(wrenches);
+        let clears = clear_srv.receive_request_stream();
+        let mut clears = std::pin::pin!(clears);
+        let ramp = cfg.apply_wrench_ramp_s;
         let shutdown = shutdown_signal();
         let mut shutdown = std::pin::pin!(shutdown);
         loop {
@@ -524,6 +558,35 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
                     }
                 }
                 _ = ticker.tick() => sim.on_tick(now(), &mut pubs),
+                Some(w) = wrenches.next() => {
+                    let Ok((w, _)) = w else { continue };
+                    let (f, n) = (&w.wrench.force, &w.wrench.torque);
+                    match sim.world_mut().set_link_wrench(
+                        &w.header.frame_id,
+                        ForceFrame::Link,
+                        [0.0; 3],
+                        [f.x, f.y, f.z],
+                        [n.x, n.y, n.z],
+                        ramp,
+                    ) {
+                        Ok(()) => log::info!(
+                            "~/apply_wrench: {} N, {} N m on '{}' (its frame, ramp {ramp} s)",
+                            format_vec(&[f.x, f.y, f.z]),
+                            format_vec(&[n.x, n.y, n.z]),
+                            w.header.frame_id
+                        ),
+                        Err(e) => warn_rate_limited!(limiter, "apply_wrench", "~/apply_wrench refused: {e}"),
+                    }
+                }
+                Some(req) = clears.next() => {
+                    if let Ok((id, _)) = req {
+                        sim.world_mut().clear_link_wrenches(ramp);
+                        let r = TriggerResponse { success: true, message: format!("every applied wrench released over {ramp} s") };
+                        if let Err(e) = clear_srv.async_send_response(id, r).await {
+                            log::warn!("clear_wrenches response failed: {e:?}");
+                        }
+                    }
+                }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {
                         sim.reset(now(), &mut pubs);
@@ -546,4 +609,9 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
 
 fn stats_json(sim: &SimLoop, now: f64) -> String {
     serde_json::to_string(&sim.stats(now)).unwrap_or_default()
+}
+
+/// `[x, y, z]` with three decimals, for the log.
+fn format_vec(v: &[f64; 3]) -> String {
+    format!("[{:.3}, {:.3}, {:.3}]", v[0], v[1], v[2])
 }

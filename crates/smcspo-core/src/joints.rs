@@ -207,6 +207,61 @@ impl JointInput {
     }
 }
 
+/// The positions of a model's locked joints (fingers, a head: [`crate::model::LockedJoint`])
+/// that a `joint_states` message reports, when it does. Followers of a `<mimic>` are not read:
+/// they follow their leader.
+#[derive(Clone, Debug)]
+pub struct LockedInput {
+    /// Index in the model's locked joints and name of each leader.
+    joints: Vec<(usize, String)>,
+    /// For the last seen message layout: index in the message of each, if present.
+    index: Vec<Option<usize>>,
+    layout: Vec<String>,
+}
+
+impl LockedInput {
+    pub fn new(model: &crate::model::Model) -> Self {
+        let joints: Vec<(usize, String)> = model
+            .locked
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.mimic.is_none())
+            .map(|(i, l)| (i, l.name.clone()))
+            .collect();
+        let n = joints.len();
+        LockedInput {
+            joints,
+            index: vec![None; n],
+            layout: Vec::new(),
+        }
+    }
+
+    /// Whether the model has locked joints to read at all.
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    /// Calls `set(locked index, position)` for every locked leader the message reports with a
+    /// finite position (a message [`JointInput::positions`] accepted: lengths are checked).
+    /// Allocates only when the message's layout changes.
+    pub fn read(&mut self, msg: &NamedSample, mut set: impl FnMut(usize, f64)) {
+        if self.joints.is_empty() || msg.position.len() != msg.names.len() {
+            return;
+        }
+        if self.layout != msg.names {
+            for ((_, name), idx) in self.joints.iter().zip(&mut self.index) {
+                *idx = msg.names.iter().position(|n| n == name);
+            }
+            self.layout = msg.names.to_vec();
+        }
+        for ((k, _), idx) in self.joints.iter().zip(&self.index) {
+            if let Some(q) = idx.map(|i| msg.position[i]).filter(|q| q.is_finite()) {
+                set(*k, q);
+            }
+        }
+    }
+}
+
 /// Why an effort command was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CommandError {

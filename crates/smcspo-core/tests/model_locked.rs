@@ -276,3 +276,41 @@ fn every_refusal_names_what_and_where() {
         "{e}"
     );
 }
+
+/// The controller follows locked joints that `joint_states` reports (its model's inertias
+/// change), ignores followers and unknown names, and changes nothing for a repeated value.
+#[test]
+fn joint_states_move_the_controllers_locked_joints() {
+    use smcspo_core::control::{ControlParams, Controller};
+    use smcspo_core::joints::{LockedInput, OwnedSample};
+    let m = build(&gripper_urdf("prismatic", "0.01"), &[("arm", "tcp")]).unwrap();
+    let mut control = ControlParams::default();
+    smcspo_core::scenario::hold_unreferenced(&mut control, &m, &[0.0, 0.0]);
+    let mut ctl = Controller::new(m.clone(), control).unwrap();
+    let mut input = LockedInput::new(&m);
+    assert!(!input.is_empty());
+    let names: Vec<String> = ["j1", "finger_r", "j2", "finger_l", "other_robot_joint"]
+        .into_iter()
+        .map(String::from)
+        .collect();
+    let sample = OwnedSample::new(&names, &[0.1, 0.035, 0.2, 0.02, 5.0]);
+    let mut changed = 0;
+    input.read(&sample.view(), |i, q| {
+        changed += ctl.set_locked(i, q) as usize
+    });
+    assert_eq!(changed, 1, "finger_l only: finger_r follows it");
+    let l = |c: &Controller, n: &str| c.model().locked[c.model().locked_index(n).unwrap()].position;
+    assert_eq!(l(&ctl, "finger_l"), 0.02);
+    assert_eq!(l(&ctl, "finger_r"), 0.02);
+    let mut again = 0;
+    input.read(&sample.view(), |i, q| {
+        again += ctl.set_locked(i, q) as usize
+    });
+    assert_eq!(again, 0, "a repeated value changes nothing");
+    let mut reference = m.clone();
+    reference.set_locked("finger_l", 0.02).unwrap();
+    assert_eq!(
+        ctl.model().chains[0].bodies[1],
+        reference.chains[0].bodies[1]
+    );
+}

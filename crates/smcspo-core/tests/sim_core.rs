@@ -830,3 +830,109 @@ fn wrenches_on_any_link_and_joint_disturbances_follow_the_jacobian() {
         );
     }
 }
+
+/// `set_link_wrench`: refused for unknown or world-fixed links and non-finite values (nothing
+/// changes); applied in the link frame, reached over the ramp, replaced from where it is, and
+/// released by `clear_link_wrenches`; `reset` forgets it.
+#[test]
+fn live_wrenches_ramp_replace_and_release() {
+    let mut p = smcspo_core::scenario::preset_sim(Case::I).unwrap();
+    p.noise.enabled = false;
+    let mut w = world(p);
+    let m = w.model().clone();
+    let hold = |w: &mut World, n: usize| {
+        for _ in 0..n {
+            let tau = gravity_command(&m, w.positions());
+            w.set_command(&tau).unwrap();
+            w.step().unwrap();
+        }
+    };
+    let e = w
+        .set_link_wrench(
+            "nope",
+            ForceFrame::Link,
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+            [0.0; 3],
+            0.1,
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no link 'nope'"), "{e}");
+    let e = w
+        .set_link_wrench(
+            "world",
+            ForceFrame::Link,
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+            [0.0; 3],
+            0.1,
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("fixed to the world"), "{e}");
+    let e = w
+        .set_link_wrench(
+            "left_ee",
+            ForceFrame::Link,
+            [0.0; 3],
+            [f64::NAN, 0.0, 0.0],
+            [0.0; 3],
+            0.1,
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("finite"), "{e}");
+    assert!(!w.truth().arms[0].external_active);
+    w.set_link_wrench(
+        "left_ee",
+        ForceFrame::Link,
+        [0.0; 3],
+        [0.0, 0.0, -3.0],
+        [0.1, 0.0, 0.0],
+        0.1,
+    )
+    .unwrap();
+    hold(&mut w, 50);
+    let half = w.truth().arms[0].wrench_ee;
+    assert!(
+        (half.force.z + 1.5).abs() < 1e-9,
+        "half way up the ramp: {half:?}"
+    );
+    hold(&mut w, 60);
+    let full = w.truth().arms[0].wrench_ee;
+    assert!(
+        (full.force.z + 3.0).abs() < 1e-12 && (full.torque.x - 0.1).abs() < 1e-12,
+        "{full:?}"
+    );
+    assert_eq!(w.truth().arms[1].wrench_ee, Default::default());
+    // Replaced from where it is: from -3 to -1 over the ramp.
+    w.set_link_wrench(
+        "left_ee",
+        ForceFrame::Link,
+        [0.0; 3],
+        [0.0, 0.0, -1.0],
+        [0.0; 3],
+        0.1,
+    )
+    .unwrap();
+    hold(&mut w, 50);
+    assert!((w.truth().arms[0].wrench_ee.force.z + 2.0).abs() < 1e-9);
+    w.clear_link_wrenches(0.0);
+    hold(&mut w, 1);
+    assert_eq!(w.truth().arms[0].wrench_ee.force, Vector3::zeros());
+    w.set_link_wrench(
+        "left_ee",
+        ForceFrame::World,
+        [0.0; 3],
+        [0.0, 0.0, -1.0],
+        [0.0; 3],
+        0.0,
+    )
+    .unwrap();
+    hold(&mut w, 1);
+    assert!((w.truth().arms[0].wrench_world.force.z + 1.0).abs() < 1e-12);
+    w.reset();
+    hold(&mut w, 1);
+    assert_eq!(w.truth().arms[0].wrench_world.force, Vector3::zeros());
+}

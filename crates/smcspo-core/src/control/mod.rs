@@ -382,6 +382,20 @@ impl Controller {
         self.max_substep = 0.5 / fastest;
     }
 
+    /// Hold locked joint `i` of the model ([`Model::locked`]) at `q` from now on (as
+    /// `joint_states` reports it), if it moved by more than 1e-9; the model's inertias follow
+    /// (no allocation). Returns whether the model changed.
+    pub fn set_locked(&mut self, i: usize, q: f64) -> bool {
+        let Some(l) = self.model.locked.get(i) else {
+            return false;
+        };
+        let clamped = q.clamp(l.limits.lower, l.limits.upper);
+        if (clamped - l.position).abs() <= 1e-9 {
+            return false;
+        }
+        self.model.set_locked_at(i, q).is_ok()
+    }
+
     pub fn model(&self) -> &Model {
         &self.model
     }

@@ -133,6 +133,29 @@ struct JointProfile {
     timing: Timing,
 }
 
+/// A wrench set while running ([`World::set_link_wrench`]): held until replaced, moving from
+/// `from` to `to` with the raised-cosine ramp over `ramp` from `t0`.
+#[derive(Clone, Debug)]
+struct LiveWrench {
+    link: String,
+    at: LinkPoint,
+    frame: ForceFrame,
+    from: (Vector3<f64>, Vector3<f64>),
+    to: (Vector3<f64>, Vector3<f64>),
+    t0: f64,
+    ramp: f64,
+}
+
+impl LiveWrench {
+    fn value(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let s = envelope(t - self.t0, self.ramp, None);
+        (
+            self.from.0 + (self.to.0 - self.from.0) * s,
+            self.from.1 + (self.to.1 - self.from.1) * s,
+        )
+    }
+}
+
 #[derive(Clone, Debug)]
 struct ContactModel {
     k: f64,
@@ -166,6 +189,7 @@ struct Engine {
     contact: Option<ContactModel>,
     profiles: Vec<Profile>,
     joint_profiles: Vec<JointProfile>,
+    live: Vec<LiveWrench>,
     viscous: Vec<f64>,
     coulomb: Vec<f64>,
     velocity_scale: f64,
@@ -319,6 +343,23 @@ impl Engine {
             };
             let at = p.at;
             self.add_wrench(&at, &pose.trans, &(f * s), &(n * s));
+            if let Attach::Body { arm, .. } = at.attach {
+                self.arms[arm].external_active = true;
+            }
+        }
+        for k in 0..self.live.len() {
+            let l = &self.live[k];
+            let (f, n) = l.value(t);
+            if f == Vector3::zeros() && n == Vector3::zeros() {
+                continue;
+            }
+            let pose = self.place(&l.at);
+            let (f, n) = match l.frame {
+                ForceFrame::World => (f, n),
+                ForceFrame::Link => (pose.rot * f, pose.rot * n),
+            };
+            let at = l.at;
+            self.add_wrench(&at, &pose.trans, &f, &n);
             if let Attach::Body { arm, .. } = at.attach {
                 self.arms[arm].external_active = true;
             }
@@ -569,6 +610,7 @@ impl World {
             contact,
             profiles,
             joint_profiles,
+            live: Vec::new(),
             viscous,
             coulomb,
             velocity_scale: f.velocity_scale,
@@ -640,8 +682,99 @@ impl World {
         for t in self.eng.timings_mut() {
             t.t_start = t.t_start_initial;
         }
+        // Live wrenches belong to the run, not to the parameters.
+        self.eng.live.clear();
         self.noise.reset();
         self.settle();
+    }
+
+    /// Apply a wrench to `link` from now on, held until replaced (Gazebo's persistent
+    /// apply-wrench): force (N) and torque (N·m) in the link's frame or the world's, at `point`
+    /// (m, link frame), reached from the link's current live wrench over a raised-cosine ramp of
+    /// `ramp_s`. A zero wrench releases it. Refused (nothing changed) for a link that no arm
+    /// carries, a non-finite value or a negative ramp.
+    pub fn set_link_wrench(
+        &mut self,
+        link: &str,
+        frame: ForceFrame,
+        point: [f64; 3],
+        force: [f64; 3],
+        torque: [f64; 3],
+        ramp_s: f64,
+    ) -> Result<(), SimError> {
+        let key = format!("apply_wrench.{link}");
+        if !point
+            .iter()
+            .chain(&force)
+            .chain(&torque)
+            .all(|x| x.is_finite())
+        {
+            return Err(ParamError::new(key, "point, force and torque must be finite").into());
+        }
+        if !(ramp_s.is_finite() && ramp_s >= 0.0) {
+            return Err(
+                ParamError::new(key, format!("ramp must be non-negative, got {ramp_s}")).into(),
+            );
+        }
+        let (attach, pose) = self.eng.model.link_placement(link).ok_or_else(|| {
+            ParamError::new(key.clone(), format!("no link '{link}' in the model"))
+        })?;
+        if attach == Attach::World {
+            return Err(ParamError::new(
+                key,
+                format!("'{link}' is fixed to the world: a wrench on it moves nothing"),
+            )
+            .into());
+        }
+        let at = LinkPoint {
+            attach,
+            pose: pose.compose(&Pose::translation(Vector3::from(point))),
+            is_tip: false,
+        };
+        let t = self.time();
+        let to = (Vector3::from(force), Vector3::from(torque));
+        match self.eng.live.iter_mut().find(|l| l.link == link) {
+            Some(l) => {
+                // From where it is now, in the new frame's terms if the frame changes.
+                l.from = if l.frame == frame {
+                    l.value(t)
+                } else {
+                    (Vector3::zeros(), Vector3::zeros())
+                };
+                l.to = to;
+                l.at = at;
+                l.frame = frame;
+                l.t0 = t;
+                l.ramp = ramp_s;
+            }
+            None => self.eng.live.push(LiveWrench {
+                link: link.to_string(),
+                at,
+                frame,
+                from: (Vector3::zeros(), Vector3::zeros()),
+                to,
+                t0: t,
+                ramp: ramp_s,
+            }),
+        }
+        self.settle_truth();
+        Ok(())
+    }
+
+    /// Release every live wrench over `ramp_s`.
+    pub fn clear_link_wrenches(&mut self, ramp_s: f64) {
+        let t = self.time();
+        for l in &mut self.eng.live {
+            l.from = l.value(t);
+            l.to = (Vector3::zeros(), Vector3::zeros());
+            l.t0 = t;
+            l.ramp = ramp_s.max(0.0);
+        }
+    }
+
+    fn settle_truth(&mut self) {
+        let t = self.time();
+        self.update_truth(t);
     }
 
     /// Set the command, N·m, for every joint of every arm in model order. Rejects a wrong length

@@ -205,6 +205,11 @@ impl SimLoop {
         &self.world
     }
 
+    /// The world, to apply live wrenches between steps.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
     pub fn params(&self) -> &SimLoopParams {
         &self.params
     }
