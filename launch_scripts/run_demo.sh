@@ -8,7 +8,9 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 CASE="${1:-IV}"
 shift || true
-case "$CASE" in I) DUR=12 ;; II) DUR=12 ;; III) DUR=12 ;; IV) DUR=10 ;; *) echo "case must be I, II, III or IV" >&2; exit 2 ;; esac
+PRESET="params/scenarios/$CASE.yaml"
+[ -f "$PRESET" ] || { echo "no preset $PRESET (I, II, III, IV, baxter)" >&2; exit 2; }
+DUR=$(sed -n 's/^  duration_s: *\([0-9.]*\).*/\1/p' "$PRESET" | head -n 1)
 
 echo "== building (release)"
 cargo build --release --bins --locked 2>&1 | tail -n 1
@@ -24,7 +26,7 @@ echo "== case $CASE on ROS_DOMAIN_ID=$ROS_DOMAIN_ID (logs in $LOGDIR)"
 source "$ROOT/launch_scripts/lib.sh"
 trap stop_pids EXIT
 
-"$BIN/smcspo_monitor" --duration "$DUR" --out "$LOGDIR/run" > "$LOGDIR/monitor.out" 2> "$LOGDIR/monitor.log" &
+"$BIN/smcspo_monitor" --scenario "$CASE" --duration "$DUR" --out "$LOGDIR/run" > "$LOGDIR/monitor.out" 2> "$LOGDIR/monitor.log" &
 MON=$!
 PIDS+=("$MON")
 sleep 0.5

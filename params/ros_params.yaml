@@ -10,9 +10,9 @@
 # Shared by every node started with this file.
 /**:
   ros__parameters:
-    # preset name (params/scenarios/: I..IV the paper's cases, baxter) or YAML path
+    # preset (params/scenarios/: I..IV, baxter) or a YAML path
     scenario: "IV"
-    # hold a CPU wake-up latency request of this many µs while running (/dev/cpu_dma_latency); -1: none
+    # hold this CPU wake-up latency (µs, /dev/cpu_dma_latency) while running; -1: none
     cpu_dma_latency_us: 0
 
 smcspo_controller:
@@ -30,9 +30,9 @@ dual_arm_sim:
     rate_hz: 1000.0
     # hold the last effort this long (s), then zero
     command_timeout: 0.1
-    # real time: start the world again at t = 0 every this many s of sim time (0: never)
+    # real time: restart the world at t = 0 every this many s (0: never)
     loop_period: 0.0
-    # lockstep: joint_states subscribers to wait for before the first step
+    # lockstep: joint_states readers to await before the first step
     lockstep_subscribers: 1
-    # ramp (s) of a wrench set on ~/apply_wrench or released by ~/clear_wrenches
+    # ramp (s) of ~/apply_wrench and ~/clear_wrenches
     apply_wrench_ramp: 0.1

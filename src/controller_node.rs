@@ -93,7 +93,7 @@ type Row = ParamDef<ControllerConfig>;
 static OWN: &[Row] = &[
     Row::new(
         "control_params_file",
-        "YAML with the control: section (defaults of the rows marked so)",
+        "the control: YAML (defaults of the rows marked so)",
         |c| ParameterValue::String(c.control_params_file.clone()),
         |c, v| {
             c.control_params_file = value::string(v)?;

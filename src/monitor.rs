@@ -317,11 +317,11 @@ pub fn live_line(s: &Sample, arms: &[String]) -> String {
 /// offline tool's). `--runs N` records N runs one after the other (0: until SIGINT), each from
 /// the simulator's t = 0 (it starts again after ~/reset or with `loop_period`) to `--duration`,
 /// and prints one line of metrics per run (`{"error": ...}` for a run without samples).
-/// `--noise` only records the simulator's setting in the metrics (default on).
+/// `--noise` only records the simulator's setting in the metrics (default: the preset's).
 pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let mut duration = 10.0;
     let mut runs: u64 = 1;
-    let mut noise = true;
+    let mut noise: Option<bool> = None;
     let mut quiet = false;
     let mut out: Option<std::path::PathBuf> = None;
     let mut scenario_name = String::from("IV");
@@ -342,11 +342,11 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
                     .ok_or("--runs: expected a number of runs (0: until SIGINT)")?
             }
             "--noise" => {
-                noise = match it.next().map(String::as_str) {
+                noise = Some(match it.next().map(String::as_str) {
                     Some("on") => true,
                     Some("off") => false,
                     _ => return Err("--noise: expected on or off (the simulator's)".into()),
-                }
+                })
             }
             "--quiet" => quiet = true,
             "--scenario" => {
@@ -371,11 +371,9 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let preset = crate::node_common::load_preset(&scenario_name)?;
     let robot = scenario::robot_of(&preset, None, None)?;
     let model = scenario::load_model(&robot.urdf_path(), &robot.arm_specs())?;
-    let world = smcspo_core::sim::World::new(
-        model.clone(),
-        scenario::sim_params(&preset, &scenario::default_sim_params(), None)?,
-    )
-    .map_err(|e| e.to_string())?;
+    let sim = scenario::sim_params(&preset, &scenario::default_sim_params(), None)?;
+    let noise = noise.unwrap_or(sim.noise.enabled);
+    let world = smcspo_core::sim::World::new(model.clone(), sim).map_err(|e| e.to_string())?;
     let axes = smcspo_core::closed_loop::arm_axes(&world);
     let mut node = RosNode::new(
         &args,

@@ -54,7 +54,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
     [
         ParamDef::<C>::new(
             "robot_description_file",
-            "URDF file; empty: the scenario's robot (with arms empty), else /robot_description",
+            "URDF; empty: the scenario's (with arms empty) or /robot_description",
             |c| ParameterValue::String(c.common().robot.file.clone()),
             |c, v| {
                 c.common_mut().robot.file = value::string(v)?;
@@ -63,7 +63,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
         ),
         ParamDef::<C>::new(
             "arms",
-            "arms as NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK); empty: the scenario's",
+            "NAME:TIP_LINK (topics NAME_arm/..., wrench frame TIP_LINK); empty: the scenario's",
             |c| ParameterValue::StringArray(c.common().robot.arms.clone()),
             |c, v| {
                 c.common_mut().robot.arms = value::strings(v)?;
@@ -72,7 +72,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
         ),
         ParamDef::<C>::new(
             "joints",
-            "order of joint_effort (empty: the model's joint order)",
+            "order of joint_effort (empty: the model's)",
             |c| ParameterValue::StringArray(c.common().robot.joints.clone()),
             |c, v| {
                 c.common_mut().robot.joints = value::strings(v)?;
@@ -81,7 +81,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
         ),
         ParamDef::<C>::new(
             "scenario",
-            "preset name (params/scenarios/: I..IV the paper's cases, baxter) or YAML path",
+            "preset (params/scenarios/: I..IV, baxter) or a YAML path",
             |c| ParameterValue::String(c.common().scenario.clone()),
             |c, v| {
                 let s = value::string(v)?;
@@ -94,7 +94,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
         ),
         ParamDef::<C>::new(
             "locked_joints",
-            "NAME=VALUE positions of joints on no arm's path (fingers; default 0 in limits)",
+            "NAME=VALUE of locked joints (fingers: on no arm's path; default 0)",
             |c| ParameterValue::StringArray(c.common().locked_joints.clone()),
             |c, v| {
                 let l = value::strings(v)?;

@@ -117,7 +117,7 @@ type Row = ParamDef<SimConfig>;
 static OWN: &[Row] = &[
     Row::new(
         "sim_params_file",
-        "YAML with the sim: section (defaults of the rows marked so)",
+        "the sim: YAML (defaults of the rows marked so)",
         |c| ParameterValue::String(c.sim_params_file.clone()),
         |c, v| {
             c.sim_params_file = value::string(v)?;
@@ -177,7 +177,7 @@ static OWN: &[Row] = &[
     ),
     Row::new(
         "loop_period",
-        "real time: start the world again at t = 0 every this many s of sim time (0: never)",
+        "real time: restart the world at t = 0 every this many s (0: never)",
         |c| ParameterValue::Double(c.loop_period_s),
         |c, v| {
             c.loop_period_s = value::f64(v)?;
@@ -187,7 +187,7 @@ static OWN: &[Row] = &[
     .range(Some(Range::Double { min: 0.0, max: 1e6 })),
     Row::new(
         "lockstep_subscribers",
-        "lockstep: joint_states subscribers to wait for before the first step",
+        "lockstep: joint_states readers to await before the first step",
         |c| ParameterValue::Integer(c.lockstep_subscribers),
         |c, v| {
             c.lockstep_subscribers = value::i64(v)?;
@@ -197,7 +197,7 @@ static OWN: &[Row] = &[
     .range(Some(Range::Integer { min: 0, max: 100 })),
     Row::new(
         "apply_wrench_ramp",
-        "ramp (s) of a wrench set on ~/apply_wrench or released by ~/clear_wrenches",
+        "ramp (s) of ~/apply_wrench and ~/clear_wrenches",
         |c| ParameterValue::Double(c.apply_wrench_ramp_s),
         |c, v| {
             c.apply_wrench_ramp_s = value::f64(v)?;
@@ -374,15 +374,22 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         .string_override(&fqn, "sim_params_file")?
         .unwrap_or_else(|| scenario::default_sim_params().display().to_string());
     let defaults = SimConfig::defaults(file)?;
+    // A `noise` given on the command line or in a params file wins over the preset's; the
+    // file's default does not.
+    let noise_given = args
+        .parameter_overrides(&fqn)
+        .map_err(|e| e.to_string())?
+        .iter()
+        .any(|o| o.name == "noise");
     let (mut node, cfg) = RosNode::from_table(&args, NODE_NAME, "/", &PARAMS, defaults)?;
     // Whatever `serve` returns, leave the graph in order (see the controller node).
-    let result = serve(&mut node, cfg).await;
+    let result = serve(&mut node, cfg, noise_given).await;
     node.shutdown();
     result
 }
 
 /// The node's life once it exists: the world, the endpoints, the loop until SIGINT/SIGTERM.
-async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
+async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<(), String> {
     let lockstep = cfg.mode == Mode::Lockstep;
     let stats_out = StatsFile::new(cfg.stats_file.clone())?;
 
@@ -399,10 +406,12 @@ async fn serve(node: &mut RosNode, cfg: SimConfig) -> Result<(), String> {
         j => j.to_vec(),
     };
     let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
-    // The file's world with the preset's overlay; the ROS parameter `noise` wins.
+    // The file's world with the preset's overlay; a `noise` parameter given wins.
     let mut params =
         scenario::sim_params(&preset, std::path::Path::new(&cfg.sim_params_file), None)?;
-    params.noise.enabled = cfg.sim.noise.enabled;
+    if noise_given {
+        params.noise.enabled = cfg.sim.noise.enabled;
+    }
     for (name, q) in node_common::parse_locked(&cfg.common.locked_joints)
         .map_err(|e| format!("parameter 'locked_joints': {e}"))?
     {

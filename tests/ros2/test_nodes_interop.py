@@ -631,6 +631,7 @@ CHANGED = {  # a valid value different from the file's for every key (arms: the 
     "eps": 2.0, "state_timeout": 0.1, "safe_command": "zero",
     "mode": "lockstep", "rate_hz": 500.0, "command_timeout": 0.2, "noise": False,
     "cpu_dma_latency_us": -1, "loop_period": 100.0, "lockstep_subscribers": 0,
+    "apply_wrench_ramp": 0.2,
 }
 
 
@@ -649,8 +650,8 @@ def test_params_file_sections_address_each_node(start_nodes, peer, param_client,
     for node in (CTL, SIM):
         expected = {**doc["/**"]["ros__parameters"], **doc[node]["ros__parameters"]}
         assert_params(param_client(f"/{node}"), expected, node)
-    assert "case II, model decoupling, spo estimator" in ctl.stderr(), ctl.stderr()
-    assert "case II, lockstep" in sim.stderr(), sim.stderr()
+    assert "scenario II, model decoupling, spo estimator" in ctl.stderr(), ctl.stderr()
+    assert "scenario II, lockstep" in sim.stderr(), sim.stderr()
 
 
 def launch_command_lines() -> dict[str, list[str]]:

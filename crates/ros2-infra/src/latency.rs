@@ -44,7 +44,7 @@ fn request_at(device: &std::path::Path, max_us: i32) -> Result<CpuLatencyRequest
 pub const PARAM: &str = "cpu_dma_latency_us";
 /// Its description.
 pub const DESCRIPTION: &str =
-    "hold a CPU wake-up latency request of this many µs while running (/dev/cpu_dma_latency); -1: none";
+    "hold this CPU wake-up latency (µs, /dev/cpu_dma_latency) while running; -1: none";
 /// Its range.
 pub const RANGE: Option<Range> = Some(Range::Integer {
     min: -1,

@@ -110,9 +110,20 @@ pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<Bench
             g.extend(model::gravity(c, &mut cd, &w.positions()[o..o + c.nv()]).iter());
         }
         w.set_command(&g).map_err(|e| e.to_string())?;
-        let ns = best_ns(100_000, 5, |_| {
-            let _ = black_box(w.step());
+        // Held by a constant torque the arms drift off their pose and, left long enough, some
+        // robots swing into a divergence that freezes the world (whose steps then cost
+        // nothing): start again every 2 s of simulated time, and count any failed step.
+        let mut failed = 0u64;
+        let ns = best_ns(100_000, 5, |i| {
+            if i % 2000 == 0 {
+                w.reset();
+                let _ = w.set_command(&g);
+            }
+            failed += black_box(w.step()).is_err() as u64;
         });
+        if failed > 0 {
+            return Err(format!("bench: {failed} simulator steps failed"));
+        }
         Ok(1e9 / ns)
     };
     let sim_rk4_steps_per_s = steps_per_s(Integrator::Rk4)?;
