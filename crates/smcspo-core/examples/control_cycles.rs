@@ -1,5 +1,6 @@
-//! Runs N control cycles on recorded measurements of case IV, for instruction counting
-//! (`perf stat -e instructions`) independent of machine load: `control_cycles [N]`.
+//! Runs N control cycles on recorded measurements of a preset (default case IV), for
+//! instruction counting (callgrind, `perf stat -e instructions`) independent of machine load:
+//! `control_cycles [N] [PRESET]`.
 use smcspo_core::closed_loop;
 use smcspo_core::control::Controller;
 use smcspo_core::params::Case;
@@ -10,7 +11,10 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(0);
-    let setup = scenario::setup(Case::IV.as_str(), None, None).expect("setup");
+    let preset = std::env::args()
+        .nth(2)
+        .unwrap_or_else(|| Case::IV.as_str().into());
+    let setup = scenario::setup(&preset, None, None).expect("setup");
     let (mut world, mut ctl) = closed_loop::build(&setup, &Default::default()).expect("build");
     let mut meas = Vec::with_capacity(8000);
     for _ in 0..8000 {

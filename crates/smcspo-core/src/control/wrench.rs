@@ -3,10 +3,12 @@
 //! wrench that explains the torque, damped near singularities. For the planar 3R arm J has
 //! three non-zero rows (the in-plane force and the torque about the joint axes) and this is
 //! `J_p⁻ᵀ τ̂` away from singularities. The result is expressed in the end-effector frame.
+//!
+//! For more than six joints the same wrench is `(J Jᵀ + μ² I₆)⁻¹ J τ̂` (the push-through
+//! identity `J (JᵀJ + μ² Iₙ)⁻¹ = (J Jᵀ + μ² I₆)⁻¹ J`): a 6×6 solve instead of an n×n one.
 
-use super::linalg::spd_solve;
 use crate::model::{LinkFrame, WorldFrame, Wrench};
-use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// The wrench components an arm's joints feel, `[fx, fy, fz, τx, τy, τz]` in the end-effector
 /// frame: the rows of `Rᵀ J` (J the world Jacobian of the end-effector origin, linear rows
@@ -41,17 +43,15 @@ pub fn observable_axes(chain: &crate::model::Chain, qs: &[&[f64]]) -> crate::rec
     crate::record::Axes(seen)
 }
 
-/// Preallocated workspace for [`WrenchSolver::solve`].
+/// The wrench solve of one arm (stack only: nothing to preallocate).
 #[derive(Clone, Debug)]
 pub struct WrenchSolver {
-    jtj: DMatrix<f64>,
+    n: usize,
 }
 
 impl WrenchSolver {
     pub fn new(n: usize) -> Self {
-        WrenchSolver {
-            jtj: DMatrix::zeros(n, n),
-        }
+        WrenchSolver { n }
     }
 
     /// Wrench of the environment on the end effector, in the end-effector frame whose world
@@ -64,6 +64,7 @@ impl WrenchSolver {
         damping: f64,
     ) -> Wrench<LinkFrame> {
         let n = tau.len();
+        debug_assert_eq!(n, self.n);
         // A tiny floor keeps the solve defined at an exact singularity with zero damping.
         let mu2 = (damping * damping).max(1e-12);
         let j = &jac.as_slice()[..6 * n];
@@ -74,7 +75,7 @@ impl WrenchSolver {
             4 => solve_fixed::<4>(j, tau, mu2),
             5 => solve_fixed::<5>(j, tau, mu2),
             6 => solve_fixed::<6>(j, tau, mu2),
-            _ => self.solve_dyn(j, tau, mu2),
+            _ => solve_wide(j, tau, mu2),
         };
         let Some(f) = f else {
             return Wrench::ZERO;
@@ -90,40 +91,28 @@ impl WrenchSolver {
             Wrench::ZERO
         }
     }
-
-    /// `J (JᵀJ + μ²)⁻¹ τ` for any n, in the preallocated workspace.
-    fn solve_dyn(&mut self, j: &[f64], tau: &[f64], mu2: f64) -> Option<[f64; 6]> {
-        let n = tau.len();
-        {
-            // J is 6×n column-major: column i is j[6 i .. 6 i + 6].
-            let m = self.jtj.as_mut_slice();
-            for c in 0..n {
-                let jc = &j[6 * c..6 * c + 6];
-                for r in c..n {
-                    let jr = &j[6 * r..6 * r + 6];
-                    let s: f64 = jr.iter().zip(jc).map(|(a, b)| a * b).sum();
-                    m[r + n * c] = s;
-                    m[c + n * r] = s;
-                }
-                m[c + n * c] += mu2;
-            }
-        }
-        let mut y = [0.0; super::MAX_JOINTS_PER_ARM];
-        y[..n].copy_from_slice(tau);
-        if !spd_solve(&mut self.jtj, &mut y[..n]) {
-            return None;
-        }
-        let mut f = [0.0; 6];
-        for (c, yc) in y[..n].iter().enumerate() {
-            for (fr, jr) in f.iter_mut().zip(&j[6 * c..6 * c + 6]) {
-                *fr += jr * yc;
-            }
-        }
-        Some(f)
-    }
 }
 
-/// [`WrenchSolver::solve_dyn`] for a chain of `N` joints on the stack (unrolled by the
+/// `(J Jᵀ + μ² I₆)⁻¹ J τ` for any n (the wide form, for n > 6): J is 6×n column-major, column
+/// i is `j[6 i .. 6 i + 6]`.
+fn solve_wide(j: &[f64], tau: &[f64], mu2: f64) -> Option<[f64; 6]> {
+    let mut a = Matrix6::<f64>::zeros();
+    let mut b = Vector6::<f64>::zeros();
+    for (col, t) in j.chunks_exact(6).zip(tau) {
+        let c = Vector6::from_column_slice(col);
+        a += c * c.transpose();
+        b += c * *t;
+    }
+    for i in 0..6 {
+        a[(i, i)] += mu2;
+    }
+    if !a.iter().chain(b.iter()).all(|x| x.is_finite()) {
+        return None;
+    }
+    Some(a.cholesky()?.solve(&b).into())
+}
+
+/// `J (JᵀJ + μ² I)⁻¹ τ` for a chain of `N ≤ 6` joints on the stack (unrolled by the
 /// compiler; the arms of this field have 3 to 7 joints).
 fn solve_fixed<const N: usize>(j: &[f64], tau: &[f64], mu2: f64) -> Option<[f64; 6]> {
     let jm = SMatrix::<f64, 6, N>::from_column_slice(j);
@@ -145,8 +134,8 @@ mod tests {
     use super::*;
     use nalgebra::DVector;
 
-    /// The unrolled and the general path against the formula written with nalgebra's dense
-    /// inverse, for every chain length either path serves.
+    /// The unrolled (n ≤ 6) and the wide path against the formula written with nalgebra's
+    /// dense inverse, for every chain length (the wide form holds for any n).
     #[test]
     fn fixed_and_dynamic_paths_match_the_formula() {
         for n in 1..=8 {
@@ -156,11 +145,11 @@ mod tests {
             let a = jac.transpose() * &jac + DMatrix::identity(n, n) * mu2;
             let expect = &jac * a.try_inverse().unwrap() * DVector::from_column_slice(&tau);
             let mut solver = WrenchSolver::new(n);
-            let dynamic = solver.solve_dyn(jac.as_slice(), &tau, mu2).unwrap();
+            let wide = solve_wide(jac.as_slice(), &tau, mu2).unwrap();
             let w = solver.solve(&jac, &Matrix3::identity(), &tau, mu2.sqrt());
             let got = w.to_array();
             for r in 0..6 {
-                assert!((dynamic[r] - expect[r]).abs() < 1e-10, "n {n} dyn row {r}");
+                assert!((wide[r] - expect[r]).abs() < 1e-10, "n {n} wide row {r}");
                 assert!((got[r] - expect[r]).abs() < 1e-10, "n {n} row {r}");
             }
         }
