@@ -133,21 +133,7 @@ pub fn load_preset(scenario: &str) -> Result<smcspo_core::scenario::Preset, Stri
 
 /// `NAME=VALUE` entries of `locked_joints`: each a name and a finite number.
 pub fn parse_locked(entries: &[String]) -> Result<Vec<(String, f64)>, String> {
-    entries
-        .iter()
-        .map(|e| {
-            let (n, v) = e
-                .split_once('=')
-                .ok_or_else(|| format!("'{e}' is not NAME=VALUE"))?;
-            let x: f64 = v
-                .trim()
-                .parse()
-                .ok()
-                .filter(|x: &f64| x.is_finite())
-                .ok_or_else(|| format!("'{e}': '{}' is not a finite number", v.trim()))?;
-            Ok((n.trim().to_string(), x))
-        })
-        .collect()
+    smcspo_core::params::parse_name_values(entries.iter().map(String::as_str))
 }
 
 /// Apply `locked_joints` to `model`; an unknown name is an error naming the parameter.

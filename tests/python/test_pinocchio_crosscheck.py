@@ -10,14 +10,13 @@ acceleration, computeGeneralizedGravity, getFrameJacobian(LOCAL_WORLD_ALIGNED) a
 Joints are matched by name, never by index; each arm's block of Pinocchio's quantities is the
 block over that arm's joints, and the blocks between arms must be zero.
 
-The binary is `target/release/smcspo` under the package root, or `$CARGO_TARGET_DIR/release/
+The binary is found by conftest.py: `target/release/smcspo` under the package root, or `$CARGO_TARGET_DIR/release/
 smcspo` when that variable is set, or whatever `SMCSPO_BIN` names. Build it first:
 `cargo build --release --bin smcspo`. Pinocchio (PyPI `pin`, in tests/requirements.txt) is
 required: without it the suite fails at import, as with a missing binary; it never skips.
 """
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
@@ -38,27 +37,6 @@ ROBOTS = [
     ("prismatic_arm", ROOT / "tests" / "data" / "prismatic_arm.urdf", "arm:tool"),
 ]
 DEFAULT_ARMS = "left:left_ee,right:right_ee"
-
-
-def smcspo_bin() -> Path:
-    if os.environ.get("SMCSPO_BIN"):
-        return Path(os.environ["SMCSPO_BIN"])
-    if os.environ.get("CARGO_TARGET_DIR"):
-        p = Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "smcspo"
-        if p.exists():
-            return p
-    return ROOT / "target" / "release" / "smcspo"
-
-
-@pytest.fixture(scope="session")
-def binary() -> Path:
-    b = smcspo_bin()
-    if not b.is_file() or not os.access(b, os.X_OK):
-        pytest.fail(
-            f"smcspo binary not found at {b}: run `cargo build --release --bin smcspo` "
-            "(or set SMCSPO_BIN)"
-        )
-    return b
 
 
 def run_model(binary: Path, urdf: Path, arms, q=None, v=None) -> dict:

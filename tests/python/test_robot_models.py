@@ -41,13 +41,12 @@ the ones written down here per robot.
 
 The URDFs are those of the PyPI package example-robot-data (pinned in tests/requirements.txt),
 found through its installed file list. It is required: without it, or at another version, every
-test fails with the reason; none skips. The binary is found as in test_pinocchio_crosscheck.py
+test fails with the reason; none skips. The binary is found by conftest.py
 (`SMCSPO_BIN`, `$CARGO_TARGET_DIR/release/smcspo`, `target/release/smcspo`).
 """
 
 import importlib.metadata
 import json
-import os
 import subprocess
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -138,27 +137,6 @@ OVERRIDDEN = [r for r in ROBOTS if r.override]
 
 # ---------------------------------------------------------------------------------------------
 # Finding things
-
-
-def smcspo_bin() -> Path:
-    if os.environ.get("SMCSPO_BIN"):
-        return Path(os.environ["SMCSPO_BIN"])
-    if os.environ.get("CARGO_TARGET_DIR"):
-        p = Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "smcspo"
-        if p.exists():
-            return p
-    return ROOT / "target" / "release" / "smcspo"
-
-
-@pytest.fixture(scope="session")
-def binary() -> Path:
-    b = smcspo_bin()
-    if not b.is_file() or not os.access(b, os.X_OK):
-        pytest.fail(
-            f"smcspo binary not found at {b}: run `cargo build --release --bin smcspo` "
-            "(or set SMCSPO_BIN)"
-        )
-    return b
 
 
 def robots_dir() -> Path:

@@ -263,3 +263,26 @@ impl AsRef<str> for Case {
         self.as_str()
     }
 }
+
+/// `NAME=VALUE` entries (locked joint positions and the like): each a non-empty name and a
+/// finite number; an entry that is not is an error naming it.
+pub fn parse_name_values<'a>(
+    entries: impl IntoIterator<Item = &'a str>,
+) -> Result<Vec<(String, f64)>, String> {
+    entries
+        .into_iter()
+        .map(|e| {
+            let (n, v) = e
+                .split_once('=')
+                .filter(|(n, _)| !n.trim().is_empty())
+                .ok_or_else(|| format!("'{e}' is not NAME=VALUE"))?;
+            let x: f64 = v
+                .trim()
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| format!("'{e}': '{}' is not a finite number", v.trim()))?;
+            Ok((n.trim().to_string(), x))
+        })
+        .collect()
+}

@@ -847,42 +847,17 @@ fn live_wrenches_ramp_replace_and_release() {
             w.step().unwrap();
         }
     };
-    let e = w
-        .set_link_wrench(
-            "nope",
-            ForceFrame::Link,
-            [0.0; 3],
-            [1.0, 0.0, 0.0],
-            [0.0; 3],
-            0.1,
-        )
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("no link 'nope'"), "{e}");
-    let e = w
-        .set_link_wrench(
-            "world",
-            ForceFrame::Link,
-            [0.0; 3],
-            [1.0, 0.0, 0.0],
-            [0.0; 3],
-            0.1,
-        )
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("fixed to the world"), "{e}");
-    let e = w
-        .set_link_wrench(
-            "left_ee",
-            ForceFrame::Link,
-            [0.0; 3],
-            [f64::NAN, 0.0, 0.0],
-            [0.0; 3],
-            0.1,
-        )
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("finite"), "{e}");
+    for (link, force, needle) in [
+        ("nope", [1.0, 0.0, 0.0], "no link 'nope'"),
+        ("world", [1.0, 0.0, 0.0], "fixed to the world"),
+        ("left_ee", [f64::NAN, 0.0, 0.0], "finite"),
+    ] {
+        let e = w
+            .set_link_wrench(link, ForceFrame::Link, [0.0; 3], force, [0.0; 3], 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "{e}");
+    }
     assert!(!w.truth().arms[0].external_active);
     w.set_link_wrench(
         "left_ee",

@@ -331,15 +331,11 @@ pub fn parse_arms(arms: &str) -> Result<Vec<(String, String)>, String> {
 
 /// `NAME=VALUE,NAME=VALUE` of `--locked`, applied to `m`.
 fn apply_locked(m: &mut model::Model, locked: &str) -> Result<(), String> {
-    for p in locked.split(',').filter(|p| !p.trim().is_empty()) {
-        let (name, value) = p
-            .split_once('=')
-            .ok_or_else(|| format!("--locked: '{p}' is not NAME=VALUE"))?;
-        let value: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("--locked: '{}' is not a number", value.trim()))?;
-        m.set_locked(name.trim(), value)
+    let entries = locked.split(',').filter(|p| !p.trim().is_empty());
+    for (name, value) in
+        smcspo_core::params::parse_name_values(entries).map_err(|e| format!("--locked: {e}"))?
+    {
+        m.set_locked(&name, value)
             .map_err(|e| format!("--locked: {e}"))?;
     }
     Ok(())
