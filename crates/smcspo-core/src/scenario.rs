@@ -318,9 +318,28 @@ pub fn setup(
     let file = preset_file(scenario);
     let preset = load_preset(&file)?;
     let user = overrides.map(load_preset).transpose()?;
-    let robot = robot_of(&preset, user.as_ref(), robot)?;
+    // Another robot than the preset's: its names may not fit, say why if they do not.
+    let hint = match (&preset.robot, robot) {
+        (Some(own), Some(other)) if own != other => format!(
+            " ({} is a preset for {}: for another robot take one that names none, such as `hold`, \
+             with its forces in --params)",
+            preset.file,
+            own.urdf.display()
+        ),
+        _ => String::new(),
+    };
+    setup_with(&file, &preset, user.as_ref(), robot).map_err(|e| format!("{e}{hint}"))
+}
+
+fn setup_with(
+    file: &Path,
+    preset: &Preset,
+    user: Option<&Preset>,
+    robot: Option<&RobotParams>,
+) -> Result<Setup, String> {
+    let robot = robot_of(preset, user, robot)?;
     let model = load_model(&robot.urdf_path(), &robot.arm_specs())?;
-    let sim = sim_params(&preset, &default_sim_params(), user.as_ref())?;
+    let sim = sim_params(preset, &default_sim_params(), user)?;
     let mut locked = model.clone();
     for (name, q) in &sim.locked_joints {
         locked
@@ -328,19 +347,13 @@ pub fn setup(
             .map_err(|e| format!("sim.locked_joints.{name}: {e}"))?;
     }
     let q0 = sim::initial_positions(&model, &sim.initial_positions).map_err(|e| e.to_string())?;
-    let control = control_params(
-        &locked,
-        &default_control_params(),
-        &preset,
-        user.as_ref(),
-        &q0,
-    )?;
-    let scenario = match &user {
+    let control = control_params(&locked, &default_control_params(), preset, user, &q0)?;
+    let scenario = match user {
         Some(u) if u.scenario != ScenarioParams::default() => u.scenario.clone(),
         _ => preset.scenario.clone(),
     };
     Ok(Setup {
-        name: preset_name(&file),
+        name: preset_name(file),
         model: locked,
         sim,
         control,

@@ -56,3 +56,45 @@ fn baxter_meets_the_targets() {
         "free-motion estimate {free_peak} N"
     );
 }
+
+/// Any URDF with the robot-independent preset `hold` and the user's forces in a params file:
+/// a prismatic–continuous–revolute arm from tests/data, a force pushed on its tool and
+/// released, its joint torques estimated within the targets. (Three joints feel only the
+/// projection `Jᵀ w` of a 6-D wrench: the wrench itself is not identifiable on this arm, and
+/// its NRMSE is not a target here.)
+#[test]
+fn any_urdf_runs_the_hold_preset_with_the_users_forces() {
+    let dir = std::env::temp_dir().join(format!("smcspo-hold-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let params = dir.join("push.yaml");
+    std::fs::write(
+        &params,
+        "sim:\n  initial_positions: {wrist: 0.6, spin: 0.3}\n  external:\n    - {link: tool, \
+         frame: world, force: [1.5, -0.5, -3.0], start: {time_s: 1.5}, ramp_s: 0.2, \
+         duration_s: 1.5}\n",
+    )
+    .unwrap();
+    let robot = scenario::RobotParams {
+        urdf: smcspo_core::data::source_dir().join("tests/data/prismatic_arm.urdf"),
+        arms: vec![scenario::ArmParam {
+            name: "arm".into(),
+            tip: "tool".into(),
+        }],
+    };
+    let setup = scenario::setup("hold", Some(&robot), Some(&params)).unwrap();
+    assert_eq!(setup.name, "hold");
+    assert_eq!(setup.model.nv(), 3);
+    let run = closed_loop::run(&setup, &LoopOptions::default()).unwrap();
+    let m = compute_metrics(&run).unwrap();
+    eprintln!("{}", serde_json::to_string(&m).unwrap());
+    assert!(!m.noise, "hold has no noise");
+    assert!(m.torque_nrmse.unwrap() <= 0.05, "{m:?}");
+    assert!(m.lag_s.unwrap() <= 0.03, "{m:?}");
+    // A preset for another robot says why its names do not fit.
+    let e = scenario::setup("I", Some(&robot), None).unwrap_err();
+    assert!(
+        e.contains("no arm or joint 'left'") && e.contains("such as `hold`"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
