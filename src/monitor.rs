@@ -62,7 +62,12 @@ impl Partial {
             t,
             q_ref: d.position,
             qd_ref: d.velocity,
-            q_meas: self.measured.unwrap_or_default(),
+            // The simulator lists the arms' joints first, then the locked ones (fingers).
+            q_meas: {
+                let mut q = self.measured.unwrap_or_default();
+                q.truncate(n);
+                q
+            },
             q_true: tr.position,
             qd_true: tr.velocity,
             q_est: e.position,

@@ -290,6 +290,12 @@ struct Publishers {
     wrench: Vec<Publisher<WrenchStamped>>,
     ext: Publisher<JointState>,
     names: Vec<String>,
+    /// `joint_states` lists the arms' joints, then the locked ones at their positions (as a
+    /// robot reports its fingers, so that robot_state_publisher places every link).
+    js_names: Vec<String>,
+    js_pos: Vec<f64>,
+    js_vel: Vec<f64>,
+    js_eff: Vec<f64>,
     tips: Vec<String>,
     limiter: RateLimited,
 }
@@ -298,13 +304,14 @@ impl SimSink for Publishers {
     /// `joint_states`: the measured (noisy) positions, true velocities, applied effort.
     fn state(&mut self, w: &World) {
         let st = stamp_from_secs(w.time());
-        let m = JointState::new(
-            st,
-            &self.names,
-            w.measured_positions(),
-            w.velocities(),
-            &w.truth().applied_effort,
-        );
+        let n = self.names.len();
+        self.js_pos[..n].copy_from_slice(w.measured_positions());
+        self.js_vel[..n].copy_from_slice(w.velocities());
+        self.js_eff[..n].copy_from_slice(&w.truth().applied_effort);
+        for (p, l) in self.js_pos[n..].iter_mut().zip(&w.model().locked) {
+            *p = l.position;
+        }
+        let m = JointState::new(st, &self.js_names, &self.js_pos, &self.js_vel, &self.js_eff);
         if self.js.publish(m).is_err() {
             warn_rate_limited!(self.limiter, "publish", "a publish failed");
         }
@@ -418,6 +425,12 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
         params.locked_joints.insert(name, q);
     }
     let world = World::new(model.clone(), params).map_err(|e| e.to_string())?;
+    let world_locked: Vec<String> = world
+        .model()
+        .locked
+        .iter()
+        .map(|l| l.name.clone())
+        .collect();
     let steps_per_publish = ((1.0 / (cfg.rate_hz * world.dt())).round() as u64).max(1);
     let dt = world.dt();
     let mut sim = SimLoop::new(
@@ -456,6 +469,14 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
             .create_publisher("sim/external_torque", qos::PUBLISHER)
             .map_err(e)?,
         names: names.clone(),
+        js_names: names
+            .iter()
+            .cloned()
+            .chain(world_locked.iter().cloned())
+            .collect(),
+        js_pos: vec![0.0; names.len() + world_locked.len()],
+        js_vel: vec![0.0; names.len() + world_locked.len()],
+        js_eff: vec![0.0; names.len() + world_locked.len()],
         tips: model.chains.iter().map(|c| c.tip_link.clone()).collect(),
         limiter: RateLimited::new(Duration::from_secs(2)),
     };

@@ -16,6 +16,7 @@ import math
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from test_nodes_interop import CTL, CTL_EXE, SIM, SIM_EXE, secs, start_node, wait_for_log
@@ -51,10 +52,19 @@ def test_baxter_over_dds_estimates_the_wrench_on_its_hand(spawn_rust, peer):
     est = peer.collect(WrenchStamped, "/left_arm/reaction_wrench", DEEP)
     true = peer.collect(WrenchStamped, "/sim/left_arm/contact_wrench", DEEP)
     est_r = peer.collect(WrenchStamped, "/right_arm/reaction_wrench", DEEP)
+    states = peer.collect(JointState, "/joint_states", 10)
     start_pair(spawn_rust, peer)
     peer.spin_until(lambda: est and secs(est[-1].header.stamp) > 5.5, 40.0,
                     "5.5 s of the Baxter case over DDS")
     assert est[0].header.frame_id == "left_gripper" and true[0].header.frame_id == "left_gripper"
+    # joint_states: the 14 arm joints, then the locked ones at their positions (fingers closed,
+    # the mimic followers with their leaders, the head), as Baxter reports its grippers.
+    names = list(states[-1].name)
+    assert len(names) == 14 + 5 and names[:2] == ["left_s0", "left_s1"], names
+    locked = dict(zip(names[14:], states[-1].position[14:]))
+    assert set(locked) == {"head_pan", "l_gripper_l_finger_joint", "l_gripper_r_finger_joint",
+                           "r_gripper_l_finger_joint", "r_gripper_r_finger_joint"}, locked
+    assert all(v == 0.0 for v in locked.values()), locked
     t_true = by_stamp(true)
     pairs = [(secs(m.header.stamp), force(m), force(t_true[k]))
              for k, m in by_stamp(est).items() if k in t_true]
