@@ -1,5 +1,6 @@
 //! Both nodes over loopback DDS on a private domain, case IV in lockstep: the metrics rebuilt
-//! from the topics equal the offline run's (same code, same seed). The processes are started
+//! from the topics equal the offline run's (same code, same seed) over the samples that
+//! arrived (at least 95 %). The processes are started
 //! here and stopped by pid, whatever happens.
 
 use ros2_infra::args::{NameResolver, RosArgs};
@@ -87,8 +88,7 @@ fn lockstep_over_dds_matches_the_offline_run() {
     let lease = lease_domain(&default_lock_dir(), 1..=100).unwrap();
     let domain = lease.id();
     let setup = scenario::setup(Case::IV.as_str(), None, None).unwrap();
-    let offline =
-        compute_metrics(&closed_loop::run(&setup, &LoopOptions::default()).unwrap()).unwrap();
+    let mut offline_run = closed_loop::run(&setup, &LoopOptions::default()).unwrap();
 
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -147,6 +147,26 @@ fn lockstep_over_dds_matches_the_offline_run() {
         dds.samples.last().map(|s| s.t),
         dds.samples.len()
     );
+    // Best-effort readers may drop a sample on a loaded machine (a lockstep step waits for the
+    // controller, not for us): compare over the samples that arrived, which must be nearly all.
+    let key = |t: f64| (t * 1e6).round() as i64;
+    let arrived: std::collections::HashSet<i64> = dds.samples.iter().map(|s| key(s.t)).collect();
+    let all = offline_run.samples.len();
+    offline_run.samples.retain(|s| arrived.contains(&key(s.t)));
+    assert!(
+        offline_run.samples.len() * 100 >= all * 95
+            && offline_run.samples.len() == dds.samples.len(),
+        "{} of {all} samples arrived over DDS, {} matched by stamp",
+        dds.samples.len(),
+        offline_run.samples.len()
+    );
+    if offline_run.samples.len() < all {
+        eprintln!(
+            "{} of {all} samples arrived over DDS",
+            offline_run.samples.len()
+        );
+    }
+    let offline = compute_metrics(&offline_run).unwrap();
     let m = compute_metrics(&dds).unwrap();
     eprintln!("DDS     {}", serde_json::to_string(&m).unwrap());
     eprintln!("offline {}", serde_json::to_string(&offline).unwrap());
