@@ -10,7 +10,7 @@
 # Shared by every node started with this file.
 /**:
   ros__parameters:
-    # preset (params/scenarios/: I..IV, baxter) or a YAML path
+    # preset (params/scenarios/: I..IV, baxter, hold) or a YAML path
     scenario: "IV"
     # hold this CPU wake-up latency (µs, /dev/cpu_dma_latency) while running; -1: none
     cpu_dma_latency_us: 0

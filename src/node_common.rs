@@ -81,7 +81,7 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
         ),
         ParamDef::<C>::new(
             "scenario",
-            "preset (params/scenarios/: I..IV, baxter) or a YAML path",
+            "preset (params/scenarios/: I..IV, baxter, hold) or a YAML path",
             |c| ParameterValue::String(c.common().scenario.clone()),
             |c, v| {
                 let s = value::string(v)?;
