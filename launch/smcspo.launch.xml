@@ -1,17 +1,17 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The controller and the simulator of package smcspo, as `ros2 launch smcspo smcspo.launch.xml`
      (ROS 2 Jazzy or later). Both read params/ros_params.yaml; the arguments below override it.
-       ros2 launch smcspo smcspo.launch.xml scenario:=III
+       ros2 launch smcspo smcspo.launch.xml scenario:=III      (or scenario:=baxter)
        ros2 launch smcspo smcspo.launch.xml sim:=false   (controller only, e.g. on real hardware)
      Topics are relative: push a namespace with `<push_ros_namespace>` / remap as usual. -->
 <launch>
-  <arg name="scenario" default="IV" description="paper case I..IV (both nodes)"/>
+  <arg name="scenario" default="IV" description="preset (params/scenarios/: I..IV, baxter) or a YAML path (both nodes)"/>
   <arg name="mode" default="realtime" description="simulator: realtime | lockstep"/>
   <arg name="sim" default="true" description="start the simulator dual_arm_sim"/>
   <arg name="params_file" default="$(find-pkg-share smcspo)/params/ros_params.yaml"
        description="ROS 2 params file for both nodes"/>
-  <arg name="robot_description_file" default="$(find-pkg-share smcspo)/urdf/dual_arm.urdf"
-       description="URDF of the dual arm; empty: both nodes wait for /robot_description"/>
+  <arg name="robot_description_file" default=""
+       description="URDF; empty: the scenario's robot (with no arms given; else /robot_description)"/>
   <arg name="log_level" default="info" description="debug | info | warn | error"/>
 
   <node pkg="smcspo" exec="smcspo_node" name="smcspo_controller" output="screen"

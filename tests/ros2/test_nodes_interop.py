@@ -705,10 +705,10 @@ def test_launch_file_command_lines_start_both_nodes(spawn_rust, peer, param_clie
     peer.spin_for(0.5)
     sim = start_node(spawn_rust, peer, SIM_EXE, SIM, *cmds[SIM][1:])
     expected = package_params()
-    urdf = str(ROOT / "urdf" / "dual_arm.urdf")
-    expected[CTL].update(robot_description_file=urdf,
+    # robot_description_file empty: the preset's robot (case IV's: urdf/dual_arm.urdf).
+    expected[CTL].update(robot_description_file="",
                          control_params_file=str(ROOT / "params" / "control.yaml"))
-    expected[SIM].update(robot_description_file=urdf,
+    expected[SIM].update(robot_description_file="",
                          sim_params_file=str(ROOT / "params" / "sim.yaml"))
     for node, values in expected.items():
         assert_params(param_client(f"/{node}"), values, node)
