@@ -31,18 +31,17 @@ N_CONFIGS = 20
 RTOL = 1e-9
 ATOL = 1e-9
 
-# (id, URDF, --arms value or None for the CLI default, joint position range per joint name)
+# (id, URDF, --arms value or None for DEFAULT_ARMS (the paper's arm))
 ROBOTS = [
-    ("dual_arm", ROOT / "urdf" / "dual_arm.urdf", None),
+    ("dual_arm", ROOT / "urdf" / "dual_arm.urdf", None),  # None: DEFAULT_ARMS
     ("prismatic_arm", ROOT / "tests" / "data" / "prismatic_arm.urdf", "arm:tool"),
 ]
 DEFAULT_ARMS = "left:left_ee,right:right_ee"
 
 
 def run_model(binary: Path, urdf: Path, arms, q=None, v=None) -> dict:
-    cmd = [str(binary), "model", "--urdf", str(urdf), "--json"]
-    if arms is not None:
-        cmd += ["--arms", arms]
+    cmd = [str(binary), "model", "--urdf", str(urdf), "--json",
+           "--arms", DEFAULT_ARMS if arms is None else arms]
     # repr() round-trips a double exactly; the CLI parses with Rust's correctly rounded parser.
     if q is not None:
         cmd += ["--q", ",".join(repr(float(x)) for x in q)]

@@ -135,7 +135,7 @@ def model_gravity(q) -> list[float]:
     exe = rust_binary("smcspo")
     out = subprocess.run(
         [str(exe), "model", "--urdf", str(ROOT / "urdf" / "dual_arm.urdf"),
-         "--q", ",".join(repr(x) for x in q), "--json"],
+         "--arms", "left:left_ee,right:right_ee", "--q", ",".join(repr(x) for x in q), "--json"],
         check=True, capture_output=True, text=True, timeout=30, cwd=ROOT)
     arms = json.loads(out.stdout)["arms"]
     assert [j for a in arms for j in a["joints"]] == JOINTS, arms

@@ -428,7 +428,7 @@ mod tests {
         let w = WrenchStamped {
             header: Header {
                 stamp: time_from_parts(-3, 5),
-                frame_id: "left_ee".into(),
+                frame_id: "tool0".into(),
             },
             wrench: Wrench {
                 force: Vector3::new(1.0, 2.0, 3.0),

@@ -53,8 +53,9 @@ enum Command {
         /// Joint velocities, comma-separated (rad/s; default zeros).
         #[arg(long, allow_hyphen_values = true)]
         v: Option<String>,
-        /// Arms as NAME:TIP_LINK pairs, comma-separated.
-        #[arg(long, default_value = "left:left_ee,right:right_ee")]
+        /// Arms as NAME:TIP_LINK pairs, comma-separated (the paper's arm:
+        /// `left:left_ee,right:right_ee`).
+        #[arg(long)]
         arms: String,
         /// Positions of locked joints (moving joints on no arm's path: fingers, a head), as
         /// NAME=VALUE pairs, comma-separated (rad or m; default 0 clamped into the limits).
