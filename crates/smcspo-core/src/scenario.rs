@@ -147,8 +147,8 @@ const SECTIONS: [&str; 4] = ["robot", "scenario", "sim", "control"];
 /// file, the key and the line); the overlays are merged later.
 pub fn load_preset(path: &Path) -> Result<Preset, String> {
     let name = path.display().to_string();
-    let raw: PresetRaw = params::load_yaml(path).map_err(|e| e.to_string())?;
     let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    let raw: PresetRaw = params::from_yaml_str(&name, &text).map_err(|e| e.to_string())?;
     if raw.sim.is_some() {
         params::section_among::<SimParams>(&name, &text, "sim", &SECTIONS)
             .map_err(|e| e.to_string())?;
@@ -338,23 +338,22 @@ fn setup_with(
     robot: Option<&RobotParams>,
 ) -> Result<Setup, String> {
     let robot = robot_of(preset, user, robot)?;
-    let model = load_model(&robot.urdf_path(), &robot.arm_specs())?;
+    let mut model = load_model(&robot.urdf_path(), &robot.arm_specs())?;
     let sim = sim_params(preset, &default_sim_params(), user)?;
-    let mut locked = model.clone();
     for (name, q) in &sim.locked_joints {
-        locked
+        model
             .set_locked(name, *q)
             .map_err(|e| format!("sim.locked_joints.{name}: {e}"))?;
     }
     let q0 = sim::initial_positions(&model, &sim.initial_positions).map_err(|e| e.to_string())?;
-    let control = control_params(&locked, &default_control_params(), preset, user, &q0)?;
+    let control = control_params(&model, &default_control_params(), preset, user, &q0)?;
     let scenario = match user {
         Some(u) if u.scenario != ScenarioParams::default() => u.scenario.clone(),
         _ => preset.scenario.clone(),
     };
     Ok(Setup {
         name: preset_name(file),
-        model: locked,
+        model,
         sim,
         control,
         scenario,

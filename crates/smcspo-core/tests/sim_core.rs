@@ -50,6 +50,15 @@ fn reference_pose(r: f64) -> Vec<f64> {
 }
 
 /// Gravity-compensating command at `q` (both arms).
+/// `n` steps, each with the gravity torques of the current state as the command.
+fn hold_gravity(w: &mut World, m: &Model, n: usize) {
+    for _ in 0..n {
+        let tau = gravity_command(m, w.positions());
+        w.set_command(&tau).unwrap();
+        w.step().unwrap();
+    }
+}
+
 fn gravity_command(m: &Model, q: &[f64]) -> Vec<f64> {
     let mut out = Vec::new();
     for (i, c) in m.chains.iter().enumerate() {
@@ -419,13 +428,7 @@ fn case_ii_force_triggers_on_joint_1_and_latches() {
     p.noise.enabled = false;
     let mut w = world(p);
     let m = w.model().clone();
-    let hold = |w: &mut World, n: usize| {
-        for _ in 0..n {
-            let tau = gravity_command(&m, w.positions());
-            w.set_command(&tau).unwrap();
-            w.step().unwrap();
-        }
-    };
+    let hold = |w: &mut World, n: usize| hold_gravity(w, &m, n);
     hold(&mut w, 100);
     assert!(w.truth().arms.iter().all(|a| !a.external_active));
     // Left joint 1 past 36.5° (relative), right arm still below: only the left one triggers.
@@ -840,13 +843,7 @@ fn live_wrenches_ramp_replace_and_release() {
     p.noise.enabled = false;
     let mut w = world(p);
     let m = w.model().clone();
-    let hold = |w: &mut World, n: usize| {
-        for _ in 0..n {
-            let tau = gravity_command(&m, w.positions());
-            w.set_command(&tau).unwrap();
-            w.step().unwrap();
-        }
-    };
+    let hold = |w: &mut World, n: usize| hold_gravity(w, &m, n);
     for (link, force, needle) in [
         ("nope", [1.0, 0.0, 0.0], "no link 'nope'"),
         ("world", [1.0, 0.0, 0.0], "fixed to the world"),

@@ -142,16 +142,20 @@ impl Chain {
 
     /// Place the locked branches at `locked`'s positions and merge them into `bodies`.
     fn update_branches(&mut self, locked: &[LockedJoint]) {
+        place_branches(&mut self.branches, locked);
         self.bodies.copy_from_slice(&self.rigid);
-        for i in 0..self.branches.len() {
-            let b = &self.branches[i];
-            let parent = b.parent.map_or(Pose::IDENTITY, |p| self.branches[p].pose);
-            let pose = parent.compose(&b.joint.body_pose(locked[b.locked].position));
-            let body = b.body;
-            let add = b.inertia.transformed(&pose);
-            self.branches[i].pose = pose;
-            self.bodies[body] = self.bodies[body].add(&add);
+        for b in &self.branches {
+            self.bodies[b.body] = self.bodies[b.body].add(&b.inertia.transformed(&b.pose));
         }
+    }
+}
+
+/// Each branch's child frame in its carrier's frame at the locked positions (parents first).
+fn place_branches(branches: &mut [Branch], locked: &[LockedJoint]) {
+    for i in 0..branches.len() {
+        let b = &branches[i];
+        let parent = b.parent.map_or(Pose::IDENTITY, |p| branches[p].pose);
+        branches[i].pose = parent.compose(&b.joint.body_pose(locked[b.locked].position));
     }
 }
 
@@ -305,14 +309,7 @@ impl Model {
         for c in &mut self.chains {
             c.update_branches(&self.locked);
         }
-        for i in 0..self.world_branches.len() {
-            let b = &self.world_branches[i];
-            let parent = b
-                .parent
-                .map_or(Pose::IDENTITY, |p| self.world_branches[p].pose);
-            let pose = parent.compose(&b.joint.body_pose(self.locked[b.locked].position));
-            self.world_branches[i].pose = pose;
-        }
+        place_branches(&mut self.world_branches, &self.locked);
     }
 
     /// The link named `name`: what carries it and its pose in the carrier's frame (the body's,

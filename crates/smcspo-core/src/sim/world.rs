@@ -969,13 +969,13 @@ impl World {
                         .sum();
                 }
                 if f.inner_loaded {
-                    // τⱼ += Sⱼᵀ f_k for every body k ≥ j before the last (world-origin forces).
-                    for (k, w) in f.body[..last].iter().enumerate() {
+                    // τⱼ += Sⱼᵀ Σ_{j ≤ k < last} f_k (world-origin forces), summed from the tip.
+                    let mut sum = Vector6::zeros();
+                    for k in (0..last).rev() {
+                        let w = &f.body[k];
                         let x = data.o_m_i[k].trans;
-                        let fk = stack(&(w.torque + x.cross(&w.force)), &w.force);
-                        for (j, tj) in tau.iter_mut().enumerate().take(k + 1) {
-                            *tj += data.o_m_i[j].act_motion(&data.s[j]).dot(&fk);
-                        }
+                        sum += stack(&(w.torque + x.cross(&w.force)), &w.force);
+                        tau[k] += data.o_m_i[k].act_motion(&data.s[k]).dot(&sum);
                     }
                 }
                 out.wrench_ee = hand.in_link(&data.o_m_tip.rot);
