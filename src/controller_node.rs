@@ -223,11 +223,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     if !preset.scenario.reference.is_empty() {
         cp.reference = preset.scenario.reference.clone();
     }
-    // Joints without a reference hold the preset's initial position.
-    let sim = scenario::sim_params(&preset, &scenario::default_sim_params(), None)?;
-    let q0 = smcspo_core::sim::initial_positions(&model, &sim.initial_positions)
-        .map_err(|e| format!("parameter 'scenario': {}: {e}", preset.file))?;
-    scenario::hold_unreferenced(&mut cp, &model, &q0);
+    // Joints without a reference hold where the first joint_states finds them.
     let ctl = Controller::new(model.clone(), cp).map_err(|e| e.to_string())?;
     let mut sup = Supervisor::new(ctl, cfg.supervisor);
 

@@ -1,8 +1,11 @@
 //! Between the core's types and ROS 2 messages.
 
-use ros2_infra::msgs::{Float64MultiArray, JointState, Time, WrenchStamped};
+use ros2_infra::msgs::{
+    time_to_secs_f64, Float64MultiArray, JointState, JointTrajectory, Time, WrenchStamped,
+};
 use smcspo_core::joints::NamedSample;
 use smcspo_core::model::Wrench;
+use smcspo_core::reference::{Trajectory, TrajectoryPoint};
 
 /// A `joint_states` message as the core's named joint sample (borrowed, no copy).
 pub fn named_sample(m: &JointState) -> NamedSample<'_> {
@@ -27,4 +30,24 @@ pub fn effort_command(effort: &[f64], order: &[usize], buf: &mut [f64]) -> Float
         *m = effort[k];
     }
     Float64MultiArray::from_vec(buf.to_vec())
+}
+
+/// A `trajectory_msgs/JointTrajectory` as the core's [`Trajectory`]: a zero `header.stamp`
+/// starts on reception, as the joint trajectory controller reads it. Points' `effort` is not
+/// used (feed-forward torque is the controller's own).
+pub fn trajectory(m: &JointTrajectory) -> Trajectory {
+    Trajectory {
+        start: (m.header.stamp != Time::ZERO).then(|| time_to_secs_f64(m.header.stamp)),
+        joint_names: m.joint_names.clone(),
+        points: m
+            .points
+            .iter()
+            .map(|p| TrajectoryPoint {
+                time_from_start: p.time_from_start.as_secs_f64(),
+                positions: p.positions.clone(),
+                velocities: p.velocities.clone(),
+                accelerations: p.accelerations.clone(),
+            })
+            .collect(),
+    }
 }

@@ -109,6 +109,54 @@ impl JointState {
     }
 }
 
+/// `builtin_interfaces/msg/Duration`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DurationMsg {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+ros_msg!(DurationMsg, "builtin_interfaces", "Duration");
+
+impl DurationMsg {
+    /// Seconds (a `nanosec` of 1e9 or more folds into seconds, as rclcpp reads it).
+    pub fn as_secs_f64(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+
+    /// Non-negative seconds, rounded to the nanosecond.
+    pub fn from_secs_f64(s: f64) -> DurationMsg {
+        let n = (s.max(0.0) * 1e9).round() as i64;
+        DurationMsg {
+            sec: (n / NANOS_PER_SEC).min(i32::MAX as i64) as i32,
+            nanosec: (n % NANOS_PER_SEC) as u32,
+        }
+    }
+}
+
+/// `trajectory_msgs/msg/JointTrajectoryPoint`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectoryPoint {
+    pub positions: Vec<f64>,
+    pub velocities: Vec<f64>,
+    pub accelerations: Vec<f64>,
+    pub effort: Vec<f64>,
+    pub time_from_start: DurationMsg,
+}
+ros_msg!(
+    JointTrajectoryPoint,
+    "trajectory_msgs",
+    "JointTrajectoryPoint"
+);
+
+/// `trajectory_msgs/msg/JointTrajectory`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointTrajectory {
+    pub header: Header,
+    pub joint_names: Vec<String>,
+    pub points: Vec<JointTrajectoryPoint>,
+}
+ros_msg!(JointTrajectory, "trajectory_msgs", "JointTrajectory");
+
 /// `std_msgs/msg/MultiArrayDimension`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MultiArrayDimension {

@@ -7,6 +7,8 @@
 //!   wrench type, [`model::Wrench`], with its frame in its type;
 //! - [`control`]: the per-joint observer and control law, decoupling, estimators, the wrench
 //!   estimate, references;
+//! - [`reference`]: what each joint follows: configured references (the paper's cases) and
+//!   trajectories received while running, shared by the controller and the simulator;
 //! - [`sim`]: the simulated world with its ground truth;
 //! - [`supervise`]: the state machines around them that a transport drives (what a stamp
 //!   means, stale input, the simulator's loop), time given as arguments;
@@ -25,6 +27,7 @@ pub mod metrics;
 pub mod model;
 pub mod params;
 pub mod record;
+pub mod reference;
 pub mod scenario;
 pub mod sim;
 pub mod supervise;

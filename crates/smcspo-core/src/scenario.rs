@@ -240,14 +240,13 @@ pub fn sim_params(
 }
 
 /// The controller's parameters: `control_file`'s `control:` with the preset's overlay (and a
-/// user's), the preset's reference, and a hold at `q0` (the simulator's initial positions) for
-/// every joint without one; validated against `model`.
+/// user's) and the preset's reference (a joint without one holds where the controller finds
+/// it), validated against `model`.
 pub fn control_params(
     model: &Model,
     control_file: &Path,
     preset: &Preset,
     user: Option<&Preset>,
-    q0: &[f64],
 ) -> Result<ControlParams, String> {
     let mut control: ControlParams = layered(
         section_value(control_file, "control")?,
@@ -267,22 +266,8 @@ pub fn control_params(
     if !scenario.reference.is_empty() {
         control.reference = scenario.reference.clone();
     }
-    hold_unreferenced(&mut control, model, q0);
     control.validate(model).map_err(|e| e.to_string())?;
     Ok(control)
-}
-
-/// Every joint of `model` without a reference holds its position in `q0` (model order).
-pub fn hold_unreferenced(control: &mut ControlParams, model: &Model, q0: &[f64]) {
-    for (name, q) in model.joint_names().into_iter().zip(q0) {
-        control
-            .reference
-            .entry(name)
-            .or_insert_with(|| JointReference {
-                initial_rad: *q,
-                moves: Vec::new(),
-            });
-    }
 }
 
 /// The robot to run: an explicit one, the user's file's, or the preset's.
@@ -345,8 +330,9 @@ fn setup_with(
             .set_locked(name, *q)
             .map_err(|e| format!("sim.locked_joints.{name}: {e}"))?;
     }
-    let q0 = sim::initial_positions(&model, &sim.initial_positions).map_err(|e| e.to_string())?;
-    let control = control_params(&model, &default_control_params(), preset, user, &q0)?;
+    // Checked here, so that a name that does not fit the robot fails at setup.
+    sim::initial_positions(&model, &sim.initial_positions).map_err(|e| e.to_string())?;
+    let control = control_params(&model, &default_control_params(), preset, user)?;
     let scenario = match user {
         Some(u) if u.scenario != ScenarioParams::default() => u.scenario.clone(),
         _ => preset.scenario.clone(),

@@ -284,9 +284,7 @@ fn joint_states_move_the_controllers_locked_joints() {
     use smcspo_core::control::{ControlParams, Controller};
     use smcspo_core::joints::{LockedInput, OwnedSample};
     let m = build(&gripper_urdf("prismatic", "0.01"), &[("arm", "tcp")]).unwrap();
-    let mut control = ControlParams::default();
-    smcspo_core::scenario::hold_unreferenced(&mut control, &m, &[0.0, 0.0]);
-    let mut ctl = Controller::new(m.clone(), control).unwrap();
+    let mut ctl = Controller::new(m.clone(), ControlParams::default()).unwrap();
     let mut input = LockedInput::new(&m);
     assert!(!input.is_empty());
     let names: Vec<String> = ["j1", "finger_r", "j2", "finger_l", "other_robot_joint"]

@@ -1,7 +1,8 @@
 //! External joint-torque estimators behind one trait: the SPO's perturbation scaled by the
 //! inertia (the paper's method) and the generalized momentum observer (De Luca et al. 2003,
 //! the field's standard baseline). Both see the position measurement only, through the SPO's
-//! estimates.
+//! estimates, and the torque applied over the last interval: the command in control mode, the
+//! measured effort in observe mode.
 
 use crate::model::{self, Chain, ChainData};
 use nalgebra::{DMatrix, DVector};
@@ -45,8 +46,9 @@ pub struct EstimatorInput<'a> {
     /// Estimated position θ̂1 and velocity θ̂2 of the arm's joints.
     pub q: &'a [f64],
     pub qd: &'a [f64],
-    /// Torque commanded in this cycle, applied until the next one.
-    pub tau_command: &'a [f64],
+    /// Torque applied over the interval that ends now (`dt` long): the previous command in
+    /// control mode, the measured effort in observe mode.
+    pub tau_applied: &'a [f64],
     /// The SPO's perturbation estimate ψ̂ per joint.
     pub psi: &'a [f64],
     /// The inertia that maps ψ̂ to torque: M(θ̂) in `model` decoupling, A in `paper`.
@@ -87,13 +89,15 @@ impl TorqueEstimator for SpoEstimator {
 /// Generalized momentum observer: `r = K_O (p − p(0) − ∫ (τ − h + Ṁ q̇ + r) dt)` with
 /// `p = M q̇`, using `ṗ = τ + Cᵀ q̇ − g + τ_ext` and `Cᵀ q̇ = Ṁ q̇ − C q̇`. Then
 /// `ṙ = K_O (τ_ext − r)`: a first-order lag of bandwidth `K_O`. Fed the SPO's velocity
-/// estimate. Always uses the URDF model (it is model-based by construction).
+/// estimate. Always uses the URDF model (it is model-based by construction). Over an
+/// interval the model terms are those of its start and τ the torque applied over it.
 pub struct MomentumObserver {
     gain: f64,
     data: ChainData,
     p0: DVector<f64>,
     integral: DVector<f64>,
-    /// `τ − h + Ṁ q̇ + r` of the previous cycle: integrated over the interval it was applied.
+    /// `−h + Ṁ q̇ + r` of the previous cycle: with the applied τ, integrated over the
+    /// interval that followed it.
     rate: DVector<f64>,
     r: DVector<f64>,
     m_dot_v: DVector<f64>,
@@ -169,7 +173,7 @@ impl TorqueEstimator for MomentumObserver {
             self.started = true;
         } else {
             for (i, &pi) in p.iter().enumerate().take(n) {
-                self.integral[i] += self.rate[i] * input.dt;
+                self.integral[i] += (input.tau_applied[i] + self.rate[i]) * input.dt;
                 self.r[i] = self.gain * (pi - self.p0[i] - self.integral[i]);
             }
         }
@@ -178,7 +182,7 @@ impl TorqueEstimator for MomentumObserver {
         let h = self.data.tau.clone_owned_into_stack();
         self.m_dot_times_v(input.chain, input.q, input.qd);
         for (i, hi) in h.iter().enumerate().take(n) {
-            self.rate[i] = input.tau_command[i] - hi + self.m_dot_v[i] + self.r[i];
+            self.rate[i] = -hi + self.m_dot_v[i] + self.r[i];
         }
         out.copy_from_slice(&self.r.as_slice()[..n]);
     }

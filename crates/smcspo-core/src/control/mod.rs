@@ -5,12 +5,14 @@
 
 pub mod estimator;
 pub mod linalg;
-pub mod reference;
+/// The references moved to the crate's top level (shared with the simulator).
+pub use crate::reference;
 pub mod spo;
 pub mod wrench;
 
 use crate::model::{self, ChainData, LinkFrame, Model, Wrench};
 use crate::params::{check_positive, check_range, ParamError, Validate};
+use crate::reference::{References, Trajectory, TrajectoryError};
 use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
 use nalgebra::{DMatrix, DVector};
 use reference::JointReference;
@@ -64,11 +66,44 @@ impl std::str::FromStr for Decoupling {
     }
 }
 
+/// What the controller does with a measurement.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// SMCSPO drives the robot and estimates (the paper's setting).
+    #[default]
+    Control,
+    /// Another controller drives the robot: no command, the estimators run on the measured
+    /// positions and the measured joint efforts ([`Controller::update_observed`]).
+    Observe,
+}
+
+impl Mode {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Mode::Control => "control",
+            Mode::Observe => "observe",
+        }
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "control" => Ok(Mode::Control),
+            "observe" => Ok(Mode::Observe),
+            _ => Err(format!("unknown mode '{s}' (expected control or observe)")),
+        }
+    }
+}
+
 /// Controller parameters (the `control:` section of the parameter files). A missing key takes
 /// its [`Default`]; an unknown key is an error.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlParams {
+    pub mode: Mode,
     pub decoupling: Decoupling,
     pub estimator: EstimatorKind,
     /// Design of every joint (eq 27): λd, ε0, ε and optional gain overrides.
@@ -89,7 +124,9 @@ pub struct ControlParams {
     /// command, or the last control command) to the control law's over this long (s): no
     /// torque jump on resume.
     pub resume_ramp_s: f64,
-    /// Reference of every joint, by joint name.
+    /// Reference of a joint, by joint name; a joint without one holds the position it was
+    /// found at on the first measurement. Trajectories received while running
+    /// ([`Controller::set_trajectory`]) take over from either.
     pub reference: BTreeMap<String, JointReference>,
 }
 
@@ -97,6 +134,7 @@ impl Default for ControlParams {
     /// The design of `params/control.yaml`, without a reference (which is per scenario).
     fn default() -> Self {
         ControlParams {
+            mode: Mode::Control,
             decoupling: Decoupling::Model,
             estimator: EstimatorKind::Spo,
             design: JointDesign {
@@ -174,7 +212,7 @@ impl Validate for ControlParams {
 }
 
 impl ControlParams {
-    /// All checks, including that joint names match the model and every joint has a reference.
+    /// All checks, including that joint names match the model.
     pub fn validate(&self, model: &Model) -> Result<(), ParamError> {
         self.validate_at("control")?;
         let names = model.joint_names();
@@ -193,12 +231,6 @@ impl ControlParams {
                     "is not a joint of the model",
                 ));
             }
-        }
-        if let Some(missing) = names.iter().find(|n| !self.reference.contains_key(*n)) {
-            return Err(ParamError::new(
-                format!("control.reference.{missing}"),
-                "missing: every joint needs a reference",
-            ));
         }
         Ok(())
     }
@@ -222,6 +254,12 @@ pub enum ControlError {
     VelocityLength { expected: usize, got: usize },
     #[error("velocity of joint '{joint}' is not finite ({value})")]
     VelocityNonFinite { joint: String, value: f64 },
+    #[error("observe mode needs the measured joint efforts (the `effort` field)")]
+    NoEffort,
+    #[error("expected {expected} joint efforts, got {got}")]
+    EffortLength { expected: usize, got: usize },
+    #[error("effort of joint '{joint}' is not finite ({value})")]
+    EffortNonFinite { joint: String, value: f64 },
 }
 
 /// Everything one cycle produces, all joints in model order, per arm for wrenches.
@@ -229,8 +267,11 @@ pub enum ControlError {
 pub struct ControlOutput {
     /// Time of the measurement (s, the caller's clock).
     pub t: f64,
-    /// Joint torques to apply (N·m or N), clamped at the URDF effort limits.
+    /// Joint torques to apply (N·m or N), clamped at the URDF effort limits; in observe mode
+    /// the measured efforts (nothing is commanded).
     pub effort: Vec<f64>,
+    /// The desired state (observe mode: none is followed, the measured position and the
+    /// estimated velocity).
     pub q_des: Vec<f64>,
     pub qd_des: Vec<f64>,
     pub q_hat: Vec<f64>,
@@ -259,16 +300,67 @@ struct ArmState {
     wrench: wrench::WrenchSolver,
 }
 
+impl ArmState {
+    /// `τ = B α3 ū + h` into `effort`, clamped at the effort limits and, on a resume ramp
+    /// `(held, weight)`, blended with the held command (both within the limits); a
+    /// non-finite torque becomes 0. Returns whether anything was changed from the law's.
+    fn command(
+        &self,
+        alpha_u: &[f64],
+        limits: &[f64],
+        ramp: Option<(&[f64], f64)>,
+        effort: &mut [f64],
+    ) -> bool {
+        let mut changed = false;
+        for (i, e) in effort.iter_mut().enumerate() {
+            let mut tau = self.bias[i];
+            for (c, au) in alpha_u.iter().enumerate() {
+                tau += self.inertia[(i, c)] * au;
+            }
+            let mut tau_c = if tau.is_finite() {
+                tau.clamp(-limits[i], limits[i])
+            } else {
+                0.0
+            };
+            if let Some((held, w)) = ramp {
+                tau_c = held[i] + w * (tau_c - held[i]);
+            }
+            changed |= tau_c != tau;
+            *e = tau_c;
+        }
+        changed
+    }
+
+    /// The observers' input for a torque τ acting on this arm: `α3 ū = B⁻¹ (τ − h)`, with the
+    /// arm's current decoupling inertia B and bias h; `u_bar` unchanged if B is singular.
+    fn input_for_torque(&mut self, tau: &[f64], gains: &[Gains], u_bar: &mut [f64]) {
+        let k = tau.len();
+        let mut rhs = [0.0; MAX_JOINTS_PER_ARM];
+        for (i, r) in rhs.iter_mut().enumerate().take(k) {
+            *r = tau[i] - self.bias[i];
+        }
+        self.scratch.copy_from(&self.inertia);
+        if linalg::spd_solve(&mut self.scratch, &mut rhs[..k]) {
+            for (i, u) in u_bar.iter_mut().enumerate() {
+                *u = rhs[i] / gains[i].alpha3;
+            }
+        }
+    }
+}
+
 /// The SMCSPO controller of all arms.
 pub struct Controller {
     model: Model,
     params: ControlParams,
     gains: Vec<Gains>,
-    refs: Vec<JointReference>,
+    refs: References,
     obs: Vec<SpoState>,
     /// The previous measurement, for the observer's first-order hold.
     q_prev: Vec<f64>,
     u_bar: Vec<f64>,
+    /// The torque the plant had over the interval ending at the current measurement: the
+    /// previous command (control), the measured effort (observe).
+    applied: Vec<f64>,
     limits: Vec<f64>,
     arms: Vec<ArmState>,
     t_prev: Option<f64>,
@@ -282,7 +374,6 @@ pub struct Controller {
     /// Stamp of the first cycle after a restart of running observers (a silence the plant ran
     /// through, a gap), while the ramp from `held` lasts.
     ramp_from_t: Option<f64>,
-    t_origin: f64,
     t_valid_from: f64,
     max_substep: f64,
     faults: u64,
@@ -303,7 +394,7 @@ impl Controller {
         }
         let names = model.joint_names();
         let n = names.len();
-        let refs = names.iter().map(|j| params.reference[j].clone()).collect();
+        let refs = References::new(&model, &params.reference, "control.reference")?;
         let mut arms = Vec::with_capacity(model.chains.len());
         let mut offset = 0;
         for chain in &model.chains {
@@ -337,6 +428,7 @@ impl Controller {
             obs: vec![SpoState::default(); n],
             q_prev: vec![0.0; n],
             u_bar: vec![0.0; n],
+            applied: vec![0.0; n],
             limits,
             arms,
             t_prev: None,
@@ -344,7 +436,6 @@ impl Controller {
             held: vec![0.0; n],
             holding: false,
             ramp_from_t: None,
-            t_origin: 0.0,
             t_valid_from: 0.0,
             max_substep: 1.0,
             faults: 0,
@@ -458,8 +549,31 @@ impl Controller {
         }
     }
 
-    /// Forget the past: the next measurement re-initialises everything, the reference restarts.
+    pub fn mode(&self) -> Mode {
+        self.params.mode
+    }
+
+    /// Follow a trajectory received now (at the last measurement's time), from its start:
+    /// checked whole, refused with the reason and nothing changed, or it replaces what the
+    /// joints it names were following ([`crate::reference::trajectory`]). Returns the time it
+    /// takes over. Refused in observe mode (nothing is commanded).
+    pub fn set_trajectory(&mut self, tr: &Trajectory) -> Result<f64, TrajectoryError> {
+        if self.params.mode == Mode::Observe {
+            return Err(TrajectoryError::Observing);
+        }
+        let now = self.t_prev.ok_or(TrajectoryError::NotStarted)?;
+        self.refs.accept(now, tr)
+    }
+
+    /// What the joints follow.
+    pub fn references(&self) -> &References {
+        &self.refs
+    }
+
+    /// Forget the past: the next measurement re-initialises everything, the reference restarts
+    /// (received trajectories are forgotten).
     pub fn reset(&mut self) {
+        self.refs.reset();
         self.t_prev = None;
         self.resume_pending = false;
         self.holding = false;
@@ -522,15 +636,15 @@ impl Controller {
         self.t_prev
     }
 
-    /// Time on the reference clock for a measurement at `t`.
+    /// Time on the configured references' clock for a measurement at `t`.
     pub fn reference_time(&self, t: f64) -> f64 {
-        t - self.t_origin
+        t - self.refs.origin()
     }
 
-    /// The desired state of every joint at reference time `tr`.
-    pub fn desired(&self, tr: f64, out: &mut [Desired]) {
-        for (o, r) in out.iter_mut().zip(&self.refs) {
-            *o = r.eval(tr);
+    /// The desired state of every joint at `t` (the measurements' clock).
+    pub fn desired(&self, t: f64, out: &mut [Desired]) {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = self.refs.eval(j, t);
         }
     }
 
@@ -548,7 +662,34 @@ impl Controller {
         q: &[f64],
         qd: Option<&[f64]>,
     ) -> Result<&ControlOutput, ControlError> {
+        self.update_observed(t, q, qd, None)
+    }
+
+    /// A cycle with the measured joint efforts too (model order, the torque that acted over
+    /// the interval ending at `t`, as a robot's `joint_states` reports it). Control mode
+    /// ignores them; observe mode needs them, and estimates from them without commanding.
+    ///
+    /// Observe mode. The plant is `M(θ) θ̈ + h(θ, θ̇) = τ + τ_ext` with τ measured. Each joint
+    /// keeps the SPO's double integrator `θ̈ = α3 ū + ψ` (eq 30), with the input now taken
+    /// from the measured torque instead of from the control law:
+    /// `α3 ū = B⁻¹ (τ − h_B)` (B, h_B the decoupling's inertia and bias at the interval's
+    /// start: `M̂, ĥ` in `model` decoupling, `A, 0` in `paper`), held over the interval as the
+    /// command is in control mode. Then `ψ = θ̈ − B⁻¹(τ − h_B) = M⁻¹(τ + τ_ext − h) − B⁻¹(τ − h_B)`,
+    /// and with the model exact (`B = M`, `h_B = h`) `ψ = M⁻¹ τ_ext`: the observer estimates
+    /// the same ψ as in control mode, and `τ̂_ext = M ψ̂` as there. What the model misses
+    /// (friction between the measured torque and the link, mass errors: `(M⁻¹ − M̂⁻¹)(τ − ĥ)
+    /// + M⁻¹(ĥ − h)`) is estimated as external torque, as in control mode. With `paper`
+    /// decoupling ψ carries gravity and coupling (eq 8). The momentum observer takes the same
+    /// measured τ.
+    pub fn update_observed(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: Option<&[f64]>,
+        effort: Option<&[f64]>,
+    ) -> Result<&ControlOutput, ControlError> {
         let n = self.obs.len();
+        let observe = self.params.mode == Mode::Observe;
         if q.len() != n {
             return Err(ControlError::Length {
                 expected: n,
@@ -578,6 +719,26 @@ impl Controller {
                 });
             }
         }
+        if observe {
+            let Some(e) = effort else {
+                return Err(ControlError::NoEffort);
+            };
+            if e.len() != n {
+                return Err(ControlError::EffortLength {
+                    expected: n,
+                    got: e.len(),
+                });
+            }
+            if let Some(i) = e.iter().position(|x| !x.is_finite()) {
+                return Err(ControlError::EffortNonFinite {
+                    joint: self.joint_name(i),
+                    value: e[i],
+                });
+            }
+            self.applied.copy_from_slice(e);
+        } else {
+            self.applied.copy_from_slice(&self.out.effort);
+        }
         let dt = self.t_prev.map_or(f64::NAN, |tp| t - tp);
         let reinit = !(dt > 0.0 && dt <= self.params.max_dt_s);
         let resumed = std::mem::take(&mut self.resume_pending);
@@ -586,7 +747,7 @@ impl Controller {
         }
         if reinit {
             if self.t_prev.is_none() {
-                self.t_origin = t;
+                self.refs.start(t, q);
             }
             for (j, ((o, g), &qj)) in self.obs.iter_mut().zip(&self.gains).zip(q).enumerate() {
                 let psi0 = o.psi(g);
@@ -602,6 +763,9 @@ impl Controller {
             }
             self.ramp_from_t = (running && self.params.resume_ramp_s > 0.0).then_some(t);
         } else {
+            if observe {
+                self.observed_input();
+            }
             spo::advance_all(
                 &mut self.obs,
                 &self.q_prev,
@@ -624,7 +788,6 @@ impl Controller {
         self.t_prev = Some(t);
         self.q_prev.copy_from_slice(q);
         self.holding = false;
-        let tr = t - self.t_origin;
         let est_dt = if reinit { 0.0 } else { dt };
         // Weight of the control law against the held command, 1 outside a resume ramp.
         let ramp = match self.ramp_from_t {
@@ -646,11 +809,16 @@ impl Controller {
                 let j = o + i;
                 let g = &self.gains[j];
                 let x = &self.obs[j];
-                let d = self.refs[j].eval(tr);
-                self.u_bar[j] = spo::control_law(x, q[j], &d, g);
-                *au = g.alpha3 * self.u_bar[j];
-                out.q_des[j] = d.q;
-                out.qd_des[j] = d.qd;
+                if observe {
+                    out.q_des[j] = q[j];
+                    out.qd_des[j] = x.x2;
+                } else {
+                    let d = self.refs.eval(j, t);
+                    self.u_bar[j] = spo::control_law(x, q[j], &d, g);
+                    *au = g.alpha3 * self.u_bar[j];
+                    out.q_des[j] = d.q;
+                    out.qd_des[j] = d.qd;
+                }
                 out.q_hat[j] = x.x1;
                 out.qd_hat[j] = x.x2;
                 out.psi_hat[j] = x.psi(g);
@@ -670,38 +838,22 @@ impl Controller {
                     arm.bias.fill(0.0);
                 }
             }
-            // τ = B α3 ū + h, clamped at the effort limits (and, on a resume ramp, blended
-            // with the held command, both within the limits).
-            let mut clamped = false;
-            for i in 0..k {
-                let mut tau = arm.bias[i];
-                for (c, au) in alpha_u.iter().enumerate().take(k) {
-                    tau += arm.inertia[(i, c)] * au;
-                }
-                let lim = self.limits[o + i];
-                let mut tau_c = if tau.is_finite() {
-                    tau.clamp(-lim, lim)
-                } else {
-                    0.0
-                };
-                if ramp < 1.0 {
-                    let h = self.held[o + i];
-                    tau_c = h + ramp * (tau_c - h);
-                }
-                clamped |= tau_c != tau;
-                out.effort[o + i] = tau_c;
-            }
-            if clamped {
-                // The observer must see the torque actually applied: α3 ū = B⁻¹ (τ − h).
-                let mut rhs = [0.0; MAX_JOINTS_PER_ARM];
-                for (i, r) in rhs.iter_mut().enumerate().take(k) {
-                    *r = out.effort[o + i] - arm.bias[i];
-                }
-                arm.scratch.copy_from(&arm.inertia);
-                if linalg::spd_solve(&mut arm.scratch, &mut rhs[..k]) {
-                    for (i, r) in rhs.iter().enumerate().take(k) {
-                        self.u_bar[o + i] = r / self.gains[o + i].alpha3;
-                    }
+            if observe {
+                out.effort[o..o + k].copy_from_slice(&self.applied[o..o + k]);
+            } else {
+                let clamped = arm.command(
+                    &alpha_u[..k],
+                    &self.limits[o..o + k],
+                    (ramp < 1.0).then_some((&self.held[o..o + k], ramp)),
+                    &mut out.effort[o..o + k],
+                );
+                if clamped {
+                    // The observer must see the torque actually applied.
+                    arm.input_for_torque(
+                        &out.effort[o..o + k],
+                        &self.gains[o..o + k],
+                        &mut self.u_bar[o..o + k],
+                    );
                 }
             }
             let input = EstimatorInput {
@@ -709,7 +861,7 @@ impl Controller {
                 dt: est_dt,
                 q: qh,
                 qd: vh,
-                tau_command: &out.effort[o..o + k],
+                tau_applied: &self.applied[o..o + k],
                 psi: &out.psi_hat[o..o + k],
                 inertia: &arm.inertia,
                 bias: &arm.bias,
@@ -730,6 +882,19 @@ impl Controller {
         }
         out.estimate_valid = t >= self.t_valid_from;
         Ok(&self.out)
+    }
+
+    /// Observe mode: the observers' input over the interval just ended from the measured
+    /// torque, with the decoupling of the interval's start (the previous cycle's).
+    fn observed_input(&mut self) {
+        for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+            let (o, k) = (arm.offset, chain.nv());
+            arm.input_for_torque(
+                &self.applied[o..o + k],
+                &self.gains[o..o + k],
+                &mut self.u_bar[o..o + k],
+            );
+        }
     }
 
     fn joint_name(&self, i: usize) -> String {

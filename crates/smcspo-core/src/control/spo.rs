@@ -299,13 +299,7 @@ fn set_lane(mut x: [[f64; LANES]; 3], l: usize, v: [f64; 3]) -> [[f64; LANES]; 3
     x
 }
 
-/// Desired position, velocity and acceleration of a joint.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Desired {
-    pub q: f64,
-    pub qd: f64,
-    pub qdd: f64,
-}
+pub use crate::reference::Desired;
 
 /// Estimated sliding variable, eq (15), `ŝ = θ̂̇1 − θ̇d + c (θ̂1 − θd)` with the observer's
 /// `θ̂̇1 = θ̂2 − k1 sat(θ̃1/ε0)`: `ŝ = θ̂2 − k1 sat(θ̃1/ε0) − θ̇d + c (θ̂1 − θd)`. Inside the

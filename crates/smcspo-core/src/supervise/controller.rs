@@ -19,9 +19,10 @@
 //! And on every tick of the caller ([`Supervisor::on_tick`]): no accepted measurement for longer
 //! than `state_timeout_s` (by `now`) makes the input stale: the observers are told
 //! ([`Controller::restart_observers`]), the estimate becomes invalid and the safe command
-//! ([`SafeCommand`]) is what to send, on this tick and on every tick until input is back.
+//! ([`SafeCommand`]) is what to send, on this tick and on every tick until input is back; in
+//! observe mode ([`Mode::Observe`]) nothing is sent, ever: the robot's own controller drives.
 
-use crate::control::{ControlError, ControlOutput, Controller};
+use crate::control::{ControlError, ControlOutput, Controller, Mode};
 use crate::params::{check_range, ParamError};
 use serde::Deserialize;
 
@@ -228,6 +229,19 @@ impl Supervisor {
         q: &[f64],
         qd: Option<&[f64]>,
     ) -> Result<Step<'_>, Refusal> {
+        self.on_joint_state(now, stamp, q, qd, None)
+    }
+
+    /// [`Supervisor::on_measurement`] with the measured efforts when the source gives them
+    /// (observe mode needs them: [`Controller::update_observed`]).
+    pub fn on_joint_state(
+        &mut self,
+        now: f64,
+        stamp: f64,
+        q: &[f64],
+        qd: Option<&[f64]>,
+        effort: Option<&[f64]>,
+    ) -> Result<Step<'_>, Refusal> {
         if let Some(prev) = self.ctl.last_time() {
             if stamp == prev {
                 self.counters.repeats += 1;
@@ -250,7 +264,7 @@ impl Supervisor {
             // Reset before the update: the reference starts again at this stamp.
             self.ctl.reset();
         }
-        if let Err(e) = self.ctl.update_measured(stamp, q, qd) {
+        if let Err(e) = self.ctl.update_observed(stamp, q, qd, effort) {
             self.counters.refused += 1;
             return Err(e.into());
         }
@@ -282,6 +296,12 @@ impl Supervisor {
             self.ctl.restart_observers();
             self.stale = true;
             self.counters.stale_periods += 1;
+        }
+        if self.ctl.mode() == Mode::Observe {
+            return Tick {
+                safe_effort: None,
+                went_stale,
+            };
         }
         let gravity = self.params.safe_command == SafeCommand::Gravity;
         Tick {

@@ -1,10 +1,26 @@
-//! Reference trajectories per joint: a start position plus a sum of moves. Each move is a
-//! shape `s(τ)` rising from 0 to 1, scaled by an amplitude and started at a time, so that the
-//! paper's near-exponential rise, a step and hold, and rise-then-return are all one form.
+//! References per joint, shared by our controller and the simulator's built-in one.
+//!
+//! - A configured reference ([`JointReference`]): a start position plus a sum of moves. Each
+//!   move is a shape `s(τ)` rising from 0 to 1, scaled by an amplitude and started at a time,
+//!   so that the paper's near-exponential rise, a step and hold, and rise-then-return are all
+//!   one form. The paper's cases are such references (presets).
+//! - Trajectories received while running ([`trajectory`]), as a joint trajectory controller
+//!   takes them, on top of the configured reference or of a hold where the joint was found.
 
-use super::spo::Desired;
+pub mod trajectory;
+
 use crate::params::{check_positive, check_range, ParamError};
 use serde::Deserialize;
+
+pub use trajectory::{References, Trajectory, TrajectoryError, TrajectoryPoint};
+
+/// Desired position, velocity and acceleration of a joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Desired {
+    pub q: f64,
+    pub qd: f64,
+    pub qdd: f64,
+}
 
 /// Shape of one move.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
