@@ -677,8 +677,8 @@ impl Controller {
     /// command is in control mode. Then `ψ = θ̈ − B⁻¹(τ − h_B) = M⁻¹(τ + τ_ext − h) − B⁻¹(τ − h_B)`,
     /// and with the model exact (`B = M`, `h_B = h`) `ψ = M⁻¹ τ_ext`: the observer estimates
     /// the same ψ as in control mode, and `τ̂_ext = M ψ̂` as there. What the model misses
-    /// (friction between the measured torque and the link, mass errors: `(M⁻¹ − M̂⁻¹)(τ − ĥ)
-    /// + M⁻¹(ĥ − h)`) is estimated as external torque, as in control mode. With `paper`
+    /// (friction between the measured torque and the link, mass errors:
+    /// `(M⁻¹ − M̂⁻¹)(τ − ĥ) + M⁻¹(ĥ − h)`) is estimated as external torque, as in control mode. With `paper`
     /// decoupling ψ carries gravity and coupling (eq 8). The momentum observer takes the same
     /// measured τ.
     pub fn update_observed(
