@@ -1,10 +1,12 @@
 //! The controller node `smcspo_controller`: `joint_states` in → the supervised controller
-//! ([`Supervisor`]) → `joint_effort`, the reaction-force estimates and the desired state out.
+//! ([`Supervisor`]) → `joint_effort`, the reaction-force estimates and the desired state out;
+//! `~/joint_trajectory` in sets where to go. In `observe` mode another controller drives: no
+//! command, the estimates from `joint_states` positions and efforts.
 //! A thin adapter: it maps messages onto the model's joints and back, gives the supervisor the
 //! stamps and its own clock, and publishes what comes out; what a stamp means, when input is
 //! stale and what to command then are the core's ([`smcspo_core::supervise`]).
 
-use crate::messages::{effort_command, named_sample, wrench_stamped};
+use crate::messages::{effort_command, named_sample, trajectory, wrench_stamped};
 use crate::node_common::{self, NodeCommon};
 use crate::robot_description;
 use futures::StreamExt;
@@ -12,15 +14,15 @@ use ros2_client::ParameterValue;
 use ros2_infra::args::RosArgs;
 use ros2_infra::logging::RateLimited;
 use ros2_infra::msgs::{
-    time_to_secs_f64, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse,
-    WrenchStamped,
+    time_to_secs_f64, Float64MultiArray, JointState, JointTrajectory, StringMsg, Trigger,
+    TriggerResponse, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 use ros2_infra::params::{value, ParamDef, ParamTable, ParamValues, Range};
 use ros2_infra::shutdown::shutdown_signal;
 use ros2_infra::{qos, warn_rate_limited};
 use smcspo_core::control::{
-    estimator::EstimatorKind, ControlParams, Controller, Decoupling, EPS0_RANGE, EPS_RANGE,
+    estimator::EstimatorKind, ControlParams, Controller, Decoupling, Mode, EPS0_RANGE, EPS_RANGE,
     LAMBDA_D_RANGE,
 };
 use smcspo_core::joints::{joint_order, JointInput, LockedInput};
@@ -100,6 +102,16 @@ static OWN: &[Row] = &[
             Ok(())
         },
     ),
+    Row::new(
+        "mode",
+        "control (SMCSPO drives and estimates) | observe (another controller drives: no command, estimates from joint_states efforts)",
+        |c| ParameterValue::String(c.control.mode.as_str().into()),
+        |c, v| {
+            c.control.mode = value::parsed::<Mode>(v)?;
+            Ok(())
+        },
+    )
+    .from_file(),
     Row::new(
         "decoupling",
         "model (τ = M α3 ū + h from the URDF) | paper (the paper's τ = A α3 ū)",
@@ -228,8 +240,17 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let mut sup = Supervisor::new(ctl, cfg.supervisor);
 
     let e = |e: ros2_infra::node::RosError| e.to_string();
-    let effort_pub = node
-        .create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER)
+    let observe = cfg.control.mode == Mode::Observe;
+    // Observe mode commands nothing: no effort publisher in the graph, no trajectory input.
+    let effort_pub = (!observe)
+        .then(|| node.create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER))
+        .transpose()
+        .map_err(e)?;
+    let traj_sub = (!observe)
+        .then(|| {
+            node.create_subscription::<JointTrajectory>("~/joint_trajectory", qos::SUBSCRIPTION)
+        })
+        .transpose()
         .map_err(e)?;
     let mut wrench_pubs = Vec::new();
     for c in &model.chains {
@@ -244,8 +265,9 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let ext_pub = node
         .create_publisher::<JointState>("external_torque", qos::PUBLISHER)
         .map_err(e)?;
-    let des_pub = node
-        .create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER)
+    let des_pub = (!observe)
+        .then(|| node.create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER))
+        .transpose()
         .map_err(e)?;
     let est_pub = node
         .create_publisher::<JointState>("~/estimated_joint_states", qos::PUBLISHER)
@@ -258,9 +280,10 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     // Held from here (start-up checks passed) until the node exits.
     let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
     log::info!(
-        "{} ready on domain {}: scenario {}, {} decoupling, {} estimator, joints [{}]",
+        "{} ready on domain {}: {} mode, scenario {}, {} decoupling, {} estimator, joints [{}]",
         node.names().fully_qualified_node_name(),
         node.domain_id(),
+        cfg.control.mode.as_str(),
         cfg.common.scenario,
         cfg.control.decoupling.as_str(),
         cfg.control.estimator.as_str(),
@@ -274,6 +297,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let mut locked_in = LockedInput::new(&model);
     let mut q = vec![0.0; model_joints.len()];
     let mut qd = vec![0.0; model_joints.len()];
+    let mut eff = vec![0.0; model_joints.len()];
     let mut effort_buf = vec![0.0; order.len()];
     let mut limiter = RateLimited::new(Duration::from_secs(2));
     let started = Instant::now();
@@ -288,6 +312,12 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         let mut js = std::pin::pin!(js);
         let reqs = reset_srv.receive_request_stream();
         let mut reqs = std::pin::pin!(reqs);
+        // Observe mode has no trajectory input: a stream that never yields.
+        let trajs = match &traj_sub {
+            Some(s) => futures::future::Either::Left(s.async_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        };
+        let mut trajs = std::pin::pin!(trajs);
         let shutdown = shutdown_signal();
         let mut shutdown = std::pin::pin!(shutdown);
         loop {
@@ -314,11 +344,16 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                         continue;
                     }
                     let has_v = input.velocities(&sample, &mut qd);
+                    let has_e = input.efforts(&sample, &mut eff);
+                    if observe && !has_e {
+                        warn_rate_limited!(limiter, "effort", "joint_states without efforts for the model's joints (field 'effort'): observe mode estimates from the measured efforts; nothing published");
+                        continue;
+                    }
                     locked_in.read(&sample, |i, q| {
                         sup.controller_mut().set_locked(i, q);
                     });
                     let stamp = msg.header.stamp;
-                    let step = match sup.on_measurement(now(), time_to_secs_f64(stamp), &q, has_v.then_some(&qd[..])) {
+                    let step = match sup.on_joint_state(now(), time_to_secs_f64(stamp), &q, has_v.then_some(&qd[..]), has_e.then_some(&eff[..])) {
                         Ok(s) => s,
                         Err(e) => {
                             warn_rate_limited!(limiter, e.kind(), "joint_states refused: {e}");
@@ -331,9 +366,11 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     if step.resumed {
                         log::info!("joint_states are back: control resumes");
                     }
-                    let mut ok = effort_pub.publish(effort_command(step.answer.effort(), &order, &mut effort_buf)).is_ok();
+                    let mut ok = effort_pub.as_ref().is_none_or(|p| p.publish(effort_command(step.answer.effort(), &order, &mut effort_buf)).is_ok());
                     if let Answer::Cycle(out) = step.answer {
-                        ok &= des_pub.publish(JointState::new(stamp, &model_joints, &out.q_des, &out.qd_des, &[])).is_ok();
+                        if let Some(p) = &des_pub {
+                            ok &= p.publish(JointState::new(stamp, &model_joints, &out.q_des, &out.qd_des, &[])).is_ok();
+                        }
                         ok &= est_pub.publish(JointState::new(stamp, &model_joints, &out.q_hat, &out.qd_hat, &[])).is_ok();
                         if out.estimate_valid {
                             ok &= ext_pub.publish(JointState::new(stamp, &model_joints, &[], &[], &out.tau_ext)).is_ok();
@@ -354,8 +391,25 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                             cfg.supervisor.state_timeout_s * 1e3,
                         );
                     }
-                    if let Some(e) = tick.safe_effort {
-                        let _ = effort_pub.publish(effort_command(e, &order, &mut effort_buf));
+                    if let (Some(e), Some(p)) = (tick.safe_effort, &effort_pub) {
+                        let _ = p.publish(effort_command(e, &order, &mut effort_buf));
+                    }
+                }
+                Some(msg) = trajs.next() => {
+                    let msg = match msg {
+                        Ok((m, _)) => m,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, "read", "joint_trajectory: cannot read a message: {e:?}");
+                            continue;
+                        }
+                    };
+                    match sup.controller_mut().set_trajectory(&trajectory(&msg)) {
+                        Ok(t) => log::info!(
+                            "joint_trajectory accepted: {} points for [{}], from t = {t:.3} s",
+                            msg.points.len(),
+                            msg.joint_names.join(", ")
+                        ),
+                        Err(e) => warn_rate_limited!(limiter, "trajectory", "joint_trajectory refused ({e}): the motion in progress goes on"),
                     }
                 }
                 Some(req) = reqs.next() => {

@@ -41,6 +41,8 @@ pub struct Metrics {
     pub scenario: String,
     /// Estimator name.
     pub estimator: String,
+    /// [`RunMeta::mode`](super::record::RunMeta::mode).
+    pub mode: String,
     /// Decoupling mode.
     pub decoupling: String,
     /// Whether measurement noise was on.
@@ -172,6 +174,7 @@ pub fn compute_metrics(run: &Run) -> Result<Metrics, MetricsError> {
     Ok(Metrics {
         scenario: run.meta.scenario.clone(),
         estimator: run.meta.estimator.clone(),
+        mode: run.meta.mode.clone(),
         decoupling: run.meta.decoupling.clone(),
         noise: run.meta.noise,
         duration_s: samples.last().map_or(0.0, |s| s.t),

@@ -91,6 +91,9 @@ pub struct RunMeta {
     pub noise: bool,
     /// Start-up time excluded from the metrics (s); metrics use samples with `t >= settle_s`.
     pub settle_s: f64,
+    /// `control` (our controller drives), or `observe/<plant controller>` (the robot's own
+    /// controller drives, ours estimates).
+    pub mode: String,
 }
 
 impl RunMeta {
@@ -107,14 +110,16 @@ impl RunMeta {
             decoupling: decoupling.into(),
             noise,
             settle_s: DEFAULT_SETTLE_S,
+            mode: "control".into(),
         }
     }
 
     /// One-line description for titles: `scenario | estimator | decoupling | noise on/off`.
     pub fn label(&self) -> String {
         format!(
-            "{} | estimator: {} | decoupling: {} | noise: {}",
+            "{} | {} | estimator: {} | decoupling: {} | noise: {}",
             self.scenario,
+            self.mode,
             self.estimator,
             self.decoupling,
             if self.noise { "on" } else { "off" }

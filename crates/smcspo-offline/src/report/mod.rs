@@ -23,7 +23,7 @@ pub use error::ReportError;
 pub use plots::write_plots;
 pub use smcspo_core::metrics::{compute_metrics, Metrics, MetricsError};
 pub use smcspo_core::record::{Axes, Run, RunMeta, Sample, DEFAULT_SETTLE_S};
-pub use table::{markdown_table, write_markdown_table};
+pub use table::{markdown_table, observe_table, write_markdown_table};
 
 /// Writes `metrics` as pretty JSON to `path`.
 pub fn write_metrics_json(metrics: &Metrics, path: &Path) -> Result<(), ReportError> {

@@ -74,6 +74,71 @@ pub fn markdown_table(metrics: &[Metrics]) -> String {
     out
 }
 
+/// The observe-mode table: one row per scenario and noise, the two estimators side by side
+/// (runs of the same scenario, mode and noise are paired, in order of appearance).
+pub fn observe_table(metrics: &[Metrics]) -> String {
+    let mut out = String::new();
+    out.push_str(
+        "| scenario | robot's controller | noise | tracking RMS (rad) \
+         | SPO torque NRMSE | SPO force NRMSE | SPO lag (s) | SPO free peak (N·m) \
+         | momentum torque NRMSE | momentum force NRMSE | momentum lag (s) \
+         | momentum free peak (N·m) |\n",
+    );
+    out.push_str("|---|---|---|");
+    out.push_str(&"---:|".repeat(9));
+    out.push('\n');
+    let mut keys: Vec<(&str, &str, bool)> = Vec::new();
+    for m in metrics {
+        let k = (m.scenario.as_str(), m.mode.as_str(), m.noise);
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for (scenario, mode, noise) in keys {
+        let of = |est: &str| {
+            metrics.iter().find(|m| {
+                m.scenario == scenario && m.mode == mode && m.noise == noise && m.estimator == est
+            })
+        };
+        let (spo, mo) = (of("spo"), of("momentum"));
+        let cells = |m: Option<&Metrics>| {
+            m.map_or_else(
+                || vec![NULL_CELL.to_string(); 4],
+                |m| {
+                    vec![
+                        cell(m.torque_nrmse),
+                        cell(m.wrench_nrmse),
+                        cell(m.lag_s),
+                        cell(m.free_peak_nm),
+                    ]
+                },
+            )
+        };
+        let tracking = spo
+            .or(mo)
+            .map_or_else(|| NULL_CELL.to_string(), |m| fmt_sig(m.tracking_rms_rad));
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} |",
+            text(scenario),
+            text(mode.strip_prefix("observe/").unwrap_or(mode)),
+            if noise { "on" } else { "off" },
+            tracking,
+            cells(spo).join(" | "),
+            cells(mo).join(" | "),
+        );
+    }
+    out.push_str(OBSERVE_LEGEND);
+    out
+}
+
+const OBSERVE_LEGEND: &str = "
+Observe mode: the simulator's built-in controller drives the robot along the scenario's
+reference; SMCSPO's estimators see the published positions and the efforts the plant applied,
+and command nothing. Model decoupling, exact model. Metrics as in the control table (over
+t ≥ t0 = 1 s); **tracking RMS** is that of the robot's own controller.
+";
+
 /// Writes [`markdown_table`] to `path`.
 pub fn write_markdown_table(metrics: &[Metrics], path: &Path) -> Result<(), ReportError> {
     std::fs::write(path, markdown_table(metrics)).map_err(|e| ReportError::io(path, e))
@@ -102,6 +167,7 @@ mod tests {
         Metrics {
             scenario: "case1|free".into(),
             estimator: "smcspo".into(),
+            mode: "control".into(),
             decoupling: "diagonal".into(),
             noise,
             duration_s: 20.0,
