@@ -300,6 +300,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let mut eff = vec![0.0; model_joints.len()];
     let mut effort_buf = vec![0.0; order.len()];
     let mut limiter = RateLimited::new(Duration::from_secs(2));
+    // Refused trajectories: each kind of mistake reported (a flood of one kind is not).
+    let mut traj_limiter = RateLimited::new(Duration::from_secs(2));
     let started = Instant::now();
     let now = || started.elapsed().as_secs_f64();
     let mut ticker = tokio::time::interval(TICK);
@@ -405,11 +407,11 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     };
                     match sup.controller_mut().set_trajectory(&trajectory(&msg)) {
                         Ok(t) => log::info!(
-                            "joint_trajectory accepted: {} points for [{}], from t = {t:.3} s",
+                            "joint_trajectory accepted: {} points for [{}], from t = {t} s",
                             msg.points.len(),
                             msg.joint_names.join(", ")
                         ),
-                        Err(e) => warn_rate_limited!(limiter, "trajectory", "joint_trajectory refused ({e}): the motion in progress goes on"),
+                        Err(e) => warn_rate_limited!(traj_limiter, e.kind(), "joint_trajectory refused ({e}): the motion in progress goes on"),
                     }
                 }
                 Some(req) = reqs.next() => {

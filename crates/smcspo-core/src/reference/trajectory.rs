@@ -96,6 +96,29 @@ pub enum TrajectoryError {
     },
 }
 
+impl TrajectoryError {
+    /// The class of the refusal, as a rate-limiter key: each kind of mistake is reported.
+    pub fn kind(&self) -> &'static str {
+        use TrajectoryError as E;
+        match self {
+            E::NotStarted => "not started",
+            E::Observing => "observing",
+            E::NoJoints(_) => "no joints",
+            E::UnknownJoint(..) => "unknown joint",
+            E::LockedJoint(_) => "locked joint",
+            E::DuplicateJoint(_) => "duplicate joint",
+            E::Start(_) => "start",
+            E::Length { .. } => "length",
+            E::AccelerationsWithoutVelocities { .. } => "accelerations",
+            E::NonFinite { .. } => "non-finite",
+            E::Time { .. } => "time",
+            E::NotIncreasing { .. } => "not increasing",
+            E::BeyondLimits { .. } => "limits",
+            E::BeyondVelocity { .. } => "velocity",
+        }
+    }
+}
+
 /// A knot of one joint's received trajectory, at absolute time `t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Knot {
