@@ -1,0 +1,144 @@
+//! Observe mode without the simulator's built-in controller: the plant here is driven by a PD
+//! with gravity compensation written out in this test (independent of `sim::plant_control`),
+//! and the controller only observes the measured positions and the efforts the plant applied.
+
+use smcspo_core::control::{estimator::EstimatorKind, ControlError, Controller, Mode};
+use smcspo_core::model::{self, ChainData};
+use smcspo_core::reference::{Desired, References, Trajectory, TrajectoryError, TrajectoryPoint};
+use smcspo_core::scenario;
+use smcspo_core::sim::World;
+use smcspo_core::supervise::{Refusal, Supervisor, SupervisorParams};
+
+/// Case IV's motion and contact under a PD with gravity compensation (the robot's own
+/// controller, 1 kHz), observed by our estimators; RMS of τ̂_ext − τ_ext over 1–10 s, divided
+/// by the peak |τ_ext|.
+fn observed_nrmse(estimator: EstimatorKind) -> (f64, f64) {
+    let setup = scenario::setup("IV", None, None).unwrap();
+    let mut sim = setup.sim.clone();
+    sim.noise.enabled = false;
+    let mut world = World::new(setup.model.clone(), sim).unwrap();
+    let mut control = setup.control.clone();
+    control.mode = Mode::Observe;
+    control.estimator = estimator;
+    let mut ctl = Controller::new(setup.model.clone(), control).unwrap();
+    let model = setup.model.clone();
+    let mut refs = References::new(&model, &setup.control.reference, "reference").unwrap();
+    let n = model.nv();
+    let mut data: Vec<ChainData> = model.chains.iter().map(ChainData::new).collect();
+    let steps = (1e-3 / world.dt()).round() as usize;
+    let (kp, kd) = (400.0, 40.0); // per unit of the mass matrix diagonal (ω = 20 rad/s)
+    let mut tau = vec![0.0; n];
+    let (mut sq, mut count, mut peak) = (0.0, 0usize, 0.0f64);
+    refs.start(0.0, world.positions());
+    for _ in 0..10_000 {
+        let t = world.time();
+        let q = world.measured_positions().to_vec();
+        let v = world.velocities().to_vec();
+        // The effort that acted over the period ending now: the last command.
+        let applied = world.truth().applied_effort.clone();
+        let out = ctl
+            .update_observed(t, &q, Some(&v), Some(&applied))
+            .unwrap();
+        if t >= 1.0 {
+            let truth = &world.truth().external_torque;
+            for (e, g) in out.tau_ext.iter().zip(truth) {
+                sq += (e - g).powi(2);
+                peak = peak.max(g.abs());
+            }
+            count += n;
+        }
+        let mut o = 0;
+        for (c, d) in model.chains.iter().zip(&mut data) {
+            let k = c.nv();
+            let m = model::crba(c, d, &q[o..o + k]).clone();
+            let g = model::gravity(c, d, &q[o..o + k]).clone();
+            for i in 0..k {
+                let Desired { q: qr, qd: vr, .. } = refs.eval(o + i, t);
+                let mii = m[(i, i)];
+                tau[o + i] = g[i] + mii * (kp * (qr - q[o + i]) + kd * (vr - v[o + i]));
+            }
+            o += k;
+        }
+        world.set_command(&tau).unwrap();
+        for _ in 0..steps {
+            world.step().unwrap();
+        }
+    }
+    ((sq / count as f64).sqrt() / peak, peak)
+}
+
+#[test]
+fn observe_mode_estimates_the_external_torque_under_another_controller() {
+    for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+        let (nrmse, peak) = observed_nrmse(est);
+        println!(
+            "observe, {}: torque NRMSE {nrmse:.4} (peak {peak:.3} N m)",
+            est.as_str()
+        );
+        assert!(peak > 0.1, "case IV's contact acts ({peak} N m)");
+        assert!(nrmse <= 0.05, "{}: torque NRMSE {nrmse}", est.as_str());
+    }
+}
+
+fn observer() -> Supervisor {
+    let setup = scenario::setup("IV", None, None).unwrap();
+    let mut control = setup.control;
+    control.mode = Mode::Observe;
+    Supervisor::new(
+        Controller::new(setup.model, control).unwrap(),
+        SupervisorParams::default(),
+    )
+}
+
+#[test]
+fn observe_mode_needs_efforts_and_never_commands() {
+    let mut sup = observer();
+    let q = [-1.5, 1.5, -0.7, -1.5, 1.5, -0.7];
+    let e = sup.on_joint_state(0.0, 0.0, &q, None, None).unwrap_err();
+    assert_eq!(e, Refusal::Control(ControlError::NoEffort));
+    assert!(e.to_string().contains("`effort` field"), "{e}");
+    assert_eq!(sup.counters().refused, 1);
+    let e = sup
+        .on_joint_state(0.0, 0.0, &q, None, Some(&[0.0; 5]))
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("expected 6 joint efforts, got 5"),
+        "{e}"
+    );
+    let bad = [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0];
+    let e = sup
+        .on_joint_state(0.0, 0.0, &q, None, Some(&bad))
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("effort of joint 'left_joint_2'"),
+        "{e}"
+    );
+    // Accepted with efforts; a silence makes the input stale without any command.
+    let eff = [0.1; 6];
+    sup.on_joint_state(0.0, 0.0, &q, None, Some(&eff)).unwrap();
+    let step = sup
+        .on_joint_state(0.001, 0.001, &q, None, Some(&eff))
+        .unwrap();
+    assert_eq!(
+        step.answer.effort(),
+        &eff,
+        "the effort of the record is the measured one"
+    );
+    let tick = sup.on_tick(1.0);
+    assert!(tick.went_stale && tick.safe_effort.is_none());
+    assert!(sup.on_tick(2.0).safe_effort.is_none());
+    // Nothing to command: trajectories are refused.
+    let tr = Trajectory {
+        start: None,
+        joint_names: vec!["left_joint_1".into()],
+        points: vec![TrajectoryPoint {
+            time_from_start: 1.0,
+            positions: vec![0.0],
+            ..Default::default()
+        }],
+    };
+    assert_eq!(
+        sup.controller_mut().set_trajectory(&tr),
+        Err(TrajectoryError::Observing)
+    );
+}
