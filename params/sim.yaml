@@ -67,3 +67,14 @@ sim:
     amplitude_rad: 0.0013962634   # 0.08 deg
     hold_s: 0.1
     seed: 0
+  # The simulated robot's own joint-space controller, for an estimator that only watches (the
+  # controller node's observe mode): none (the efforts come from outside, joint_effort) |
+  # pd_gravity (tau = Kp e + Kd e_dot + g(q), Kp_i = w^2 M_ii(q0), Kd_i = 2 zeta w M_ii(q0)) |
+  # computed_torque (tau = M(q) (qdd_d + Kd e_dot + Kp e) + h(q, qd), Kp = w^2, Kd = 2 zeta w),
+  # w = 2 pi bandwidth_hz, clamped at the URDF effort limits. It follows the preset's
+  # scenario.reference (the motion our controller follows in that case) and trajectories
+  # received on the simulator's ~/joint_trajectory; it needs real time (not lockstep).
+  plant_controller:
+    kind: none
+    bandwidth_hz: 5.0   # Hz; keep 2 pi bandwidth_hz / rate_hz well below 1
+    damping_ratio: 1.0  # zeta (1: critically damped)

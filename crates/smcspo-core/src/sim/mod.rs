@@ -3,7 +3,8 @@
 //! Euler, joint friction, effort saturation at the URDF limits, Hunt–Crossley contact between
 //! spheres on named links, external wrenches on named links and torque disturbances on named
 //! joints (with start, ramp, duration), seeded piecewise-constant encoder noise, and the ground
-//! truth an estimator is judged against.
+//! truth an estimator is judged against; and, optionally, the simulated robot's own joint-space
+//! controller ([`PlantController`]), for an estimator that only watches.
 //!
 //! The equations of motion of each arm, with `w_k = [F_k; N_k]` the environment's wrench on body
 //! `k` (world frame), `J_k` the world-frame Jacobian of its point of application and `τ_d` the
@@ -14,11 +15,12 @@
 //! solved for `q̈` by the articulated-body algorithm. The arms are coupled only through contact,
 //! which is evaluated at every integrator stage from both arms' stage states.
 //!
-//! This layer knows nothing of control or ROS. Frames, signs and the contact geometry are in
+//! This layer knows nothing of [`crate::control`] (our controller and estimators) or ROS. Frames, signs and the contact geometry are in
 //! `docs/geometry.md`; defaults and why in `params/sim.yaml`.
 
 mod forces;
 mod params;
+mod plant_control;
 mod world;
 
 pub use crate::params::Case;
@@ -26,5 +28,8 @@ pub use forces::{envelope, friction, hunt_crossley};
 pub use params::{
     Contact, ContactPair, ExternalForce, ForceFrame, Friction, Integrator, JointTorque, Noise,
     PerJoint, SimParams, Start,
+};
+pub use plant_control::{
+    PlantControlKind, PlantControlParams, PlantController, BANDWIDTH_RANGE_HZ, DAMPING_RANGE,
 };
 pub use world::{initial_positions, ArmTruth, GroundTruth, SimError, World};

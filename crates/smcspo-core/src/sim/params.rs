@@ -1,6 +1,7 @@
 //! [`SimParams`]: everything the world needs besides the model, read from the `sim:` section of
 //! `params/sim.yaml` (every default below is the YAML file's, and a test keeps them equal).
 
+use super::plant_control::PlantControlParams;
 use crate::params::{
     check_finite, check_non_negative, check_positive, check_range, load_section, section_from_str,
     ParamError, Validate,
@@ -31,6 +32,8 @@ pub struct SimParams {
     /// Pure torque disturbances on named joints.
     pub joint_torques: Vec<JointTorque>,
     pub noise: Noise,
+    /// The simulated robot's own controller (none: the efforts come from outside).
+    pub plant_controller: PlantControlParams,
 }
 
 impl Default for SimParams {
@@ -46,6 +49,7 @@ impl Default for SimParams {
             external: Vec::new(),
             joint_torques: Vec::new(),
             noise: Noise::default(),
+            plant_controller: PlantControlParams::default(),
         }
     }
 }
@@ -380,6 +384,8 @@ impl Validate for SimParams {
         let n = &self.noise;
         check_non_negative(&format!("{p}.noise.amplitude_rad"), n.amplitude_rad)?;
         check_positive(&format!("{p}.noise.hold_s"), n.hold_s)?;
+        self.plant_controller
+            .validate_at(&format!("{p}.plant_controller"))?;
         Ok(())
     }
 }
