@@ -11,5 +11,5 @@ pub use controller::{
     STATE_TIMEOUT_RANGE,
 };
 pub use sim_loop::{
-    CommandOutcome, Histogram, LoopStats, SimEvent, SimLoop, SimLoopParams, SimSink,
+    CommandOutcome, Histogram, LoopStats, SimEvent, SimLoop, SimLoopError, SimLoopParams, SimSink,
 };

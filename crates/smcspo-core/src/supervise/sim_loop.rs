@@ -21,8 +21,19 @@
 //!
 //! In both, the ground truth of a state (and `/clock`) goes out once the command for it is in,
 //! off the loop's critical path: the measured state alone is on it.
+//!
+//! With the simulated robot's own controller ([`SimLoop::set_plant_controller`]: real time
+//! only) nothing comes from outside: every tick it computes the torque from the state the
+//! encoders give (the measured positions and the velocities at the world's time), applies it,
+//! advances one publish period and publishes the state, then its truth. There is no waiting for
+//! a first command and no command timeout; `joint_effort` commands are refused (the built-in
+//! controller drives) and trajectories go to it ([`SimLoop::set_trajectory`]).
+//!
+//! Whoever drives, the effort in the state stamped `t_{k+1}` is the torque applied over
+//! `[t_k, t_{k+1}]`, as a real robot's measured effort is.
 
-use crate::sim::{SimError, World};
+use crate::reference::{Trajectory, TrajectoryError};
+use crate::sim::{PlantController, SimError, World};
 
 /// Where the loop's output goes.
 pub trait SimSink {
@@ -47,6 +58,28 @@ pub enum SimEvent<'a> {
     Stopped(&'a SimError),
     /// The world is back at its initial state (a reset service).
     Reset,
+}
+
+/// Why the loop refused a command, a trajectory or a controller.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimLoopError {
+    /// The world refused it (wrong length, non-finite).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// An effort command while the built-in controller (its kind) drives.
+    #[error(
+        "the simulator's built-in controller ({0}) drives the arms: effort commands are refused"
+    )]
+    BuiltInDrives(&'static str),
+    /// A trajectory without a built-in controller to follow it.
+    #[error("the simulator has no built-in controller: trajectories go to the controller that sends the efforts")]
+    NoPlantController,
+    /// A built-in controller on a lockstep loop.
+    #[error("lockstep steps once per effort command from outside: a built-in controller needs real time")]
+    Lockstep,
+    /// The built-in controller refused the trajectory (the motion in progress goes on).
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
 }
 
 /// Range of [`SimLoopParams::command_timeout_s`] (s).
@@ -177,6 +210,8 @@ pub struct SimLoop {
     missed: u64,
     loops: u64,
     hist: Histogram,
+    /// The simulated robot's own controller, if it drives.
+    plant: Option<PlantController>,
 }
 
 impl SimLoop {
@@ -198,7 +233,38 @@ impl SimLoop {
             missed: 0,
             loops: 0,
             hist: Histogram::default(),
+            plant: None,
         }
+    }
+
+    /// Let the simulated robot's own controller drive (`None`: the efforts come from outside
+    /// again, as at start). Refused on a lockstep loop, which steps once per outside command.
+    /// Its references start at the next tick.
+    pub fn set_plant_controller(
+        &mut self,
+        pc: Option<PlantController>,
+    ) -> Result<(), SimLoopError> {
+        if pc.is_some() && self.params.lockstep {
+            return Err(SimLoopError::Lockstep);
+        }
+        self.plant = pc.map(|mut pc| {
+            pc.reset();
+            pc
+        });
+        Ok(())
+    }
+
+    pub fn plant_controller(&self) -> Option<&PlantController> {
+        self.plant.as_ref()
+    }
+
+    /// A trajectory for the built-in controller, received now (the world's time): the time it
+    /// takes over, or why it was refused (the motion in progress goes on); refused without a
+    /// built-in controller.
+    pub fn set_trajectory(&mut self, tr: &Trajectory) -> Result<f64, SimLoopError> {
+        let now = self.world.time();
+        let pc = self.plant.as_mut().ok_or(SimLoopError::NoPlantController)?;
+        Ok(pc.set_trajectory(now, tr)?)
     }
 
     pub fn world(&self) -> &World {
@@ -226,13 +292,16 @@ impl SimLoop {
     }
 
     /// A command (model order), received at `now`. Refused (nothing changes) if the world
-    /// refuses it (wrong length, non-finite).
+    /// refuses it (wrong length, non-finite) or the built-in controller drives.
     pub fn on_command(
         &mut self,
         now: f64,
         cmd: &[f64],
         sink: &mut dyn SimSink,
-    ) -> Result<CommandOutcome, SimError> {
+    ) -> Result<CommandOutcome, SimLoopError> {
+        if let Some(pc) = &self.plant {
+            return Err(SimLoopError::BuiltInDrives(pc.kind().as_str()));
+        }
         if self.truth_pending {
             // The state's ground truth, now that the loop's critical path is done (and before
             // the new command changes the applied effort it reports).
@@ -268,6 +337,10 @@ impl SimLoop {
             }
             return;
         }
+        if self.plant.is_some() {
+            self.plant_tick(now, sink);
+            return;
+        }
         let Some(last_cmd) = self.last_cmd else {
             // No controller yet: hold the initial state and keep announcing it.
             self.publish_all(now, sink);
@@ -281,20 +354,7 @@ impl SimLoop {
                 after_s: self.params.command_timeout_s,
             });
         }
-        let p = self.params.loop_period_s;
-        if p > 0.0 && self.world.time() >= p - 0.5 * self.world.dt() {
-            self.flush_truth(sink);
-            self.world.reset();
-            self.frozen = false;
-            self.last_cmd = None;
-            self.holding_zero = false;
-            self.loops += 1;
-            sink.event(SimEvent::LoopRestart {
-                period_s: p,
-                count: self.loops,
-            });
-            self.publish_all(now, sink);
-            self.answered = true;
+        if self.loop_restart(now, sink) {
             return;
         }
         if self.frozen {
@@ -309,14 +369,69 @@ impl SimLoop {
         }
     }
 
-    /// Back to the initial state at t = 0 (a reset service), announced at once.
+    /// A tick with the built-in controller: the torque from the encoders' state at the world's
+    /// time, applied over the next publish period; the state it leads to, then its truth (no
+    /// command to wait for).
+    fn plant_tick(&mut self, now: f64, sink: &mut dyn SimSink) {
+        if self.loop_restart(now, sink) || self.frozen {
+            return;
+        }
+        let Some(pc) = self.plant.as_mut() else {
+            return;
+        };
+        let w = &mut self.world;
+        let tau = pc.command(w.time(), w.measured_positions(), w.velocities());
+        if let Err(e) = w.set_command(tau) {
+            // Only a non-finite torque gets here: stop as a diverged world does.
+            self.frozen = true;
+            sink.event(SimEvent::Stopped(&e));
+            return;
+        }
+        if self.advance(sink) {
+            self.publish_state(now, sink);
+            self.answered = true;
+            self.flush_truth(sink);
+        }
+    }
+
+    /// `loop_period_s` reached: the world (and the built-in controller) start again, and
+    /// without one it waits for the controller as at start. True if it restarted.
+    fn loop_restart(&mut self, now: f64, sink: &mut dyn SimSink) -> bool {
+        let p = self.params.loop_period_s;
+        if !(p > 0.0 && self.world.time() >= p - 0.5 * self.world.dt()) {
+            return false;
+        }
+        self.flush_truth(sink);
+        self.world.reset();
+        if let Some(pc) = &mut self.plant {
+            pc.reset();
+        }
+        self.frozen = false;
+        self.last_cmd = None;
+        self.holding_zero = false;
+        self.loops += 1;
+        sink.event(SimEvent::LoopRestart {
+            period_s: p,
+            count: self.loops,
+        });
+        self.publish_all(now, sink);
+        self.answered = true;
+        true
+    }
+
+    /// Back to the initial state at t = 0 (a reset service), announced at once; the built-in
+    /// controller's references start again at the next tick.
     pub fn reset(&mut self, now: f64, sink: &mut dyn SimSink) {
         self.world.reset();
+        if let Some(pc) = &mut self.plant {
+            pc.reset();
+        }
         self.frozen = false;
         self.truth_pending = false;
         sink.event(SimEvent::Reset);
         self.publish_all(now, sink);
-        self.answered = false;
+        // (a round trip to measure, unless nothing answers from outside)
+        self.answered = self.plant.is_some();
     }
 
     /// The truth still owed for the last published state (at shutdown).
