@@ -1,9 +1,12 @@
 //! The simulator node `dual_arm_sim`: `joint_effort` in → the simulator's loop ([`SimLoop`]) →
 //! `joint_states`, `/clock` and the ground truth out. Real time at `rate_hz`, or `lockstep`:
-//! one step per received command, deterministic and as fast as the loop goes. A thin adapter:
-//! when to step, hold or publish is the core's ([`smcspo_core::supervise::sim_loop`]).
+//! one step per received command, deterministic and as fast as the loop goes. With
+//! `plant_controller` the simulated robot runs its own controller instead (real time only):
+//! it follows the preset's reference and `~/joint_trajectory`, `joint_effort` is not read, and
+//! `joint_states` carries the efforts it applied, as a controlled robot reports them. A thin
+//! adapter: when to step, hold or publish is the core's ([`smcspo_core::supervise::sim_loop`]).
 
-use crate::messages::wrench_stamped;
+use crate::messages::{trajectory, wrench_stamped};
 use crate::node_common::{self, NodeCommon};
 use crate::robot_description;
 use futures::StreamExt;
@@ -11,8 +14,8 @@ use ros2_client::{ParameterValue, Publisher};
 use ros2_infra::args::RosArgs;
 use ros2_infra::logging::RateLimited;
 use ros2_infra::msgs::{
-    stamp_from_secs, Clock, Float64MultiArray, JointState, StringMsg, Trigger, TriggerResponse,
-    WrenchStamped,
+    stamp_from_secs, Clock, Float64MultiArray, JointState, JointTrajectory, StringMsg, Trigger,
+    TriggerResponse, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 use ros2_infra::params::{value, ParamDef, ParamTable, Range};
@@ -22,7 +25,9 @@ use ros2_infra::{qos, warn_rate_limited};
 use smcspo_core::joints::{command_to_model, joint_order};
 use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
-use smcspo_core::sim::{ForceFrame, SimParams, World};
+use smcspo_core::sim::{
+    ForceFrame, PlantControlKind, PlantController, SimParams, World, BANDWIDTH_RANGE_HZ,
+};
 use smcspo_core::supervise::sim_loop::COMMAND_TIMEOUT_RANGE;
 use smcspo_core::supervise::{SimEvent, SimLoop, SimLoopParams, SimSink};
 use std::time::{Duration, Instant};
@@ -104,7 +109,8 @@ impl SimConfig {
     }
 
     fn validate(&self) -> Result<(), String> {
-        self.sim.validate().map_err(|e: ParamError| e.to_string())
+        self.sim.validate().map_err(|e: ParamError| e.to_string())?;
+        lockstep_check(self.mode, self.sim.plant_controller.kind)
     }
 }
 
@@ -208,7 +214,46 @@ static OWN: &[Row] = &[
         min: 0.0,
         max: 10.0,
     })),
+    Row::new(
+        "plant_controller",
+        "the robot's own controller: none (joint_effort drives) | pd_gravity | computed_torque (real time; follows the scenario's reference and ~/joint_trajectory)",
+        |c| ParameterValue::String(c.sim.plant_controller.kind.as_str().into()),
+        |c, v| {
+            c.sim.plant_controller.kind = value::parsed::<PlantControlKind>(v)?;
+            Ok(())
+        },
+    )
+    .from_file(),
+    Row::new(
+        "plant_bandwidth_hz",
+        "bandwidth of plant_controller (Hz; keep 2π·bandwidth/rate_hz ≪ 1)",
+        |c| ParameterValue::Double(c.sim.plant_controller.bandwidth_hz),
+        |c, v| {
+            c.sim.plant_controller.bandwidth_hz = value::f64(v)?;
+            Ok(())
+        },
+    )
+    .range(Some(Range::Double {
+        min: BANDWIDTH_RANGE_HZ.0,
+        max: BANDWIDTH_RANGE_HZ.1,
+    }))
+    .from_file(),
 ];
+
+/// Lockstep steps once per `joint_effort` command: a robot that drives itself cannot run so.
+fn lockstep_check(mode: Mode, kind: PlantControlKind) -> Result<(), String> {
+    if mode == Mode::Lockstep && kind != PlantControlKind::None {
+        return Err(format!(
+            "parameters 'mode' (lockstep) and 'plant_controller' ({kind}): lockstep steps once \
+             per joint_effort command, the built-in controller needs mode realtime"
+        ));
+    }
+    Ok(())
+}
+
+/// The rows whose value, when given, wins over the preset's `sim:` overlay (the file's
+/// default does not).
+const OVER_PRESET: [&str; 3] = ["noise", "plant_controller", "plant_bandwidth_hz"];
 
 pub static PARAMS: ParamTable<SimConfig> = ParamTable {
     groups: &[COMMON, OWN],
@@ -381,22 +426,23 @@ pub async fn run(args: RosArgs) -> Result<(), String> {
         .string_override(&fqn, "sim_params_file")?
         .unwrap_or_else(|| scenario::default_sim_params().display().to_string());
     let defaults = SimConfig::defaults(file)?;
-    // A `noise` given on the command line or in a params file wins over the preset's; the
-    // file's default does not.
-    let noise_given = args
-        .parameter_overrides(&fqn)
-        .map_err(|e| e.to_string())?
-        .iter()
-        .any(|o| o.name == "noise");
+    // Of OVER_PRESET, those given on the command line or in a params file.
+    let given: Vec<&'static str> = {
+        let ov = args.parameter_overrides(&fqn).map_err(|e| e.to_string())?;
+        OVER_PRESET
+            .into_iter()
+            .filter(|n| ov.iter().any(|o| o.name == *n))
+            .collect()
+    };
     let (mut node, cfg) = RosNode::from_table(&args, NODE_NAME, "/", &PARAMS, defaults)?;
     // Whatever `serve` returns, leave the graph in order (see the controller node).
-    let result = serve(&mut node, cfg, noise_given).await;
+    let result = serve(&mut node, cfg, &given).await;
     node.shutdown();
     result
 }
 
 /// The node's life once it exists: the world, the endpoints, the loop until SIGINT/SIGTERM.
-async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<(), String> {
+async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(), String> {
     let lockstep = cfg.mode == Mode::Lockstep;
     let stats_out = StatsFile::new(cfg.stats_file.clone())?;
 
@@ -413,18 +459,23 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
         j => j.to_vec(),
     };
     let order = joint_order(&joints, &names).map_err(|e| format!("parameter 'joints': {e}"))?;
-    // The file's world with the preset's overlay; a `noise` parameter given wins.
+    // The file's world with the preset's overlay; the parameters given win.
     let mut params =
         scenario::sim_params(&preset, std::path::Path::new(&cfg.sim_params_file), None)?;
-    if noise_given {
-        params.noise.enabled = cfg.sim.noise.enabled;
-    }
+    apply_given(&mut params, &cfg.sim, given);
+    lockstep_check(cfg.mode, params.plant_controller.kind)?;
     for (name, q) in node_common::parse_locked(&cfg.common.locked_joints)
         .map_err(|e| format!("parameter 'locked_joints': {e}"))?
     {
         params.locked_joints.insert(name, q);
     }
     let world = World::new(model.clone(), params).map_err(|e| e.to_string())?;
+    // The robot's own controller, on the model the world integrates (its locked joints set),
+    // following the motion our controller follows in this preset.
+    let plant =
+        PlantController::from_sim(world.model(), world.params(), &preset.scenario.reference)
+            .map_err(|e| format!("plant_controller: {e}"))?;
+    let plant_kind = plant.as_ref().map(|p| p.kind());
     let world_locked: Vec<String> = world
         .model()
         .locked
@@ -442,6 +493,8 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
             loop_period_s: cfg.loop_period_s,
         },
     );
+    sim.set_plant_controller(plant)
+        .map_err(|e| format!("parameter 'plant_controller': {e}"))?;
 
     let e = |e: ros2_infra::node::RosError| e.to_string();
     let mut wrench = Vec::new();
@@ -480,8 +533,18 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
         tips: model.chains.iter().map(|c| c.tip_link.clone()).collect(),
         limiter: RateLimited::new(Duration::from_secs(2)),
     };
-    let cmd_sub = node
-        .create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION)
+    // The built-in controller drives: no effort input in the graph, a trajectory input instead.
+    let cmd_sub = plant_kind
+        .is_none()
+        .then(|| node.create_subscription::<Float64MultiArray>("joint_effort", qos::SUBSCRIPTION))
+        .transpose()
+        .map_err(e)?;
+    let traj_sub = plant_kind
+        .is_some()
+        .then(|| {
+            node.create_subscription::<JointTrajectory>("~/joint_trajectory", qos::SUBSCRIPTION)
+        })
+        .transpose()
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
     // Live wrenches (Gazebo's persistent apply-wrench): header.frame_id names the link, the
@@ -503,6 +566,12 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
         if lockstep { "lockstep" } else { "real time" },
         cfg.rate_hz,
     );
+    if let Some(k) = plant_kind {
+        log::info!(
+            "the built-in controller drives ({k}, {} Hz): following the scenario's reference and ~/joint_trajectory; joint_effort is not read",
+            sim.world().params().plant_controller.bandwidth_hz
+        );
+    }
 
     let mut cmd = vec![0.0; names.len()];
     let mut limiter = RateLimited::new(Duration::from_secs(2));
@@ -547,8 +616,17 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
     sim.start(now(), &mut pubs);
 
     {
-        let cmds = cmd_sub.async_stream();
+        // Streams of the inputs a node without them does not have never yield.
+        let cmds = match &cmd_sub {
+            Some(s) => futures::future::Either::Left(s.async_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        };
         let mut cmds = std::pin::pin!(cmds);
+        let trajs = match &traj_sub {
+            Some(s) => futures::future::Either::Left(s.async_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        };
+        let mut trajs = std::pin::pin!(trajs);
         let reqs = reset_srv.receive_request_stream();
         let mut reqs = std::pin::pin!(reqs);
         let wrenches = wrench_sub.async_stream();
@@ -588,6 +666,23 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, noise_given: bool) -> Result<
                     }
                 }
                 _ = ticker.tick() => sim.on_tick(now(), &mut pubs),
+                Some(m) = trajs.next() => {
+                    let m = match m {
+                        Ok((m, _)) => m,
+                        Err(e) => {
+                            warn_rate_limited!(limiter, "read", "joint_trajectory: cannot read a message: {e:?}");
+                            continue;
+                        }
+                    };
+                    match sim.set_trajectory(&trajectory(&m)) {
+                        Ok(t) => log::info!(
+                            "~/joint_trajectory accepted: {} points for [{}], from t = {t:.3} s",
+                            m.points.len(),
+                            m.joint_names.join(", ")
+                        ),
+                        Err(e) => warn_rate_limited!(limiter, "trajectory", "~/joint_trajectory refused ({e}): the motion in progress goes on"),
+                    }
+                }
                 Some(w) = wrenches.next() => {
                     let Ok((w, _)) = w else { continue };
                     let (f, n) = (&w.wrench.force, &w.wrench.torque);
@@ -641,7 +736,97 @@ fn stats_json(sim: &SimLoop, now: f64) -> String {
     serde_json::to_string(&sim.stats(now)).unwrap_or_default()
 }
 
+/// The values of the rows named in `given` (set from outside) from `cfg` onto `params`.
+fn apply_given(params: &mut SimParams, cfg: &SimParams, given: &[&str]) {
+    for name in given {
+        match *name {
+            "noise" => params.noise.enabled = cfg.noise.enabled,
+            "plant_controller" => params.plant_controller.kind = cfg.plant_controller.kind,
+            "plant_bandwidth_hz" => {
+                params.plant_controller.bandwidth_hz = cfg.plant_controller.bandwidth_hz
+            }
+            _ => {}
+        }
+    }
+}
+
 /// `[x, y, z]` with three decimals, for the log.
 fn format_vec(v: &[f64; 3]) -> String {
     format!("[{:.3}, {:.3}, {:.3}]", v[0], v[1], v[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn configure(args: &[&str]) -> Result<SimConfig, String> {
+        let args = RosArgs::parse(std::iter::once("--ros-args").chain(args.iter().copied()))
+            .map_err(|e| e.to_string())?;
+        let ov = args
+            .parameter_overrides("/dual_arm_sim")
+            .map_err(|e| e.to_string())?;
+        let defaults = SimConfig::defaults(scenario::default_sim_params().display().to_string())?;
+        let values = PARAMS
+            .decls(&defaults)
+            .resolve(&ov)
+            .map_err(|e| e.to_string())?;
+        PARAMS.configure(defaults, &values, &ov)
+    }
+
+    #[test]
+    fn the_plant_controller_parameters_reach_the_world_parameters() {
+        // Defaults: the sim file's (none: joint_effort drives).
+        let d = configure(&[]).unwrap();
+        assert_eq!(
+            d.sim.plant_controller,
+            SimParams::default().plant_controller
+        );
+        assert_eq!(d.sim.plant_controller.kind, PlantControlKind::None);
+        let c = configure(&[
+            "-p",
+            "plant_controller:=computed_torque",
+            "-p",
+            "plant_bandwidth_hz:=8.0",
+        ])
+        .unwrap();
+        assert_eq!(
+            c.sim.plant_controller.kind,
+            PlantControlKind::ComputedTorque
+        );
+        assert_eq!(c.sim.plant_controller.bandwidth_hz, 8.0);
+        // Given values win over a preset's overlay; the others are left to it.
+        let mut p = SimParams::default();
+        p.plant_controller.bandwidth_hz = 2.0;
+        p.noise.enabled = false;
+        apply_given(&mut p, &c.sim, &["plant_controller"]);
+        assert_eq!(p.plant_controller.kind, PlantControlKind::ComputedTorque);
+        assert_eq!(p.plant_controller.bandwidth_hz, 2.0);
+        assert!(!p.noise.enabled);
+        for name in OVER_PRESET {
+            assert!(PARAMS.row(name).is_some(), "{name} is no row");
+        }
+    }
+
+    #[test]
+    fn bad_plant_controller_values_name_the_parameter() {
+        for (args, needle) in [
+            (
+                vec!["-p", "plant_controller:=pid"],
+                "parameter 'plant_controller' from command line (-p): 'pid' is not none, pd_gravity or computed_torque",
+            ),
+            (
+                vec!["-p", "plant_bandwidth_hz:=0.0"],
+                "parameter 'plant_bandwidth_hz' from command line (-p): value 0 is outside",
+            ),
+            (
+                vec!["-p", "plant_controller:=pd_gravity", "-p", "mode:=lockstep"],
+                "parameters 'mode' (lockstep) and 'plant_controller' (pd_gravity)",
+            ),
+        ] {
+            let e = configure(&args).unwrap_err();
+            assert!(e.contains(needle), "{args:?}: {e}");
+        }
+        // Lockstep without a built-in controller is fine.
+        configure(&["-p", "mode:=lockstep"]).unwrap();
+    }
 }
