@@ -145,6 +145,25 @@ def test_observe_mode_on_the_simulators_own_controller(spawn_rust, peer):
           f"peak {peak:.3f} N, NRMSE {err / peak:.4f}")
     assert peak > 0.5, f"case IV's contact reaches {peak:.3f} N"
     assert err < 0.05 * peak
+    # The robot's own controller takes a trajectory on its own topic (the simulator's); ours
+    # goes on watching, the estimate still the truth (sent once case IV's contact is over).
+    pub = peer.node.create_publisher(JointTrajectory, f"/{SIM}/joint_trajectory", 10)
+    peer.spin_until(lambda: pub.get_subscription_count() >= 1, 10.0, "the simulator to match")
+    peer.spin_until(lambda: secs(est[-1].header.stamp) > 8.5, 20.0, "the contact released")
+    pub.publish(trajectory(["left_joint_3"], [point(1.0, [-0.6], [0.0])]))
+    wait_for_log(sim, "joint_trajectory accepted", timeout=10.0, peer=peer)
+    t_sent = secs(states[-1].header.stamp)
+    peer.spin_until(lambda: secs(states[-1].header.stamp) > t_sent + 2.5, 20.0, "the move")
+    j3 = JOINTS.index("left_joint_3")
+    final = [m.position[j3] for m in states if secs(m.header.stamp) > t_sent + 2.0]
+    t_true = {round(secs(m.header.stamp), 6): m.wrench.force for m in true}
+    off = [math.hypot(m.wrench.force.x - g.x, m.wrench.force.z - g.z) for m in est
+           if t_sent <= secs(m.header.stamp) <= t_sent + 2.5
+           and (g := t_true.get(round(secs(m.header.stamp), 6))) is not None]
+    print(f"the robot's own trajectory: left_joint_3 at {final[-1]:.4f} rad (target -0.6), "
+          f"estimate off the truth meanwhile by up to {max(off):.4f} N")
+    assert abs(final[-1] + 0.6) < 5e-3
+    assert len(off) > 1000 and max(off) < 0.02 * peak
     assert sim.running() and ctl.running()
 
 

@@ -3,14 +3,20 @@
 //! the same state machines the simulator node and the controller node run, with memory instead
 //! of DDS in between. The measurement at `t` gives the command applied over `[t, t + period)`,
 //! as in the nodes' lockstep mode.
+//!
+//! In observe mode ([`Mode::Observe`]) the robot's own controller drives instead: the
+//! simulator's built-in controller ([`PlantController`]) follows the scenario's reference, and
+//! ours observes the measured positions and the efforts the plant applied, commanding nothing.
 
 use crate::control::{
-    estimator::EstimatorKind, wrench::observable_axes, ControlOutput, Controller, Decoupling,
+    estimator::EstimatorKind, wrench::observable_axes, ControlOutput, Controller, Decoupling, Mode,
 };
 use crate::model::{LinkFrame, Wrench};
 use crate::record::{Axes, Run, RunMeta, Sample};
+use crate::reference::Desired;
 use crate::scenario::Setup;
 use crate::sim::World;
+use crate::sim::{PlantControlKind, PlantController};
 use crate::supervise::{SimEvent, SimLoop, SimLoopParams, SimSink, Supervisor, SupervisorParams};
 
 /// Choices on top of a [`Setup`].
@@ -24,6 +30,13 @@ pub struct LoopOptions {
     pub control_period_s: Option<f64>,
     /// Metrics settle window t0 (s); default 1 s.
     pub settle_s: Option<f64>,
+    /// Control (default: the setup's) or observe.
+    pub mode: Option<Mode>,
+    /// Observe mode: the robot's own controller (default the setup's
+    /// `sim.plant_controller`, or computed torque if that is none).
+    pub plant: Option<PlantControlKind>,
+    /// Observe mode: its bandwidth (Hz; default the setup's).
+    pub plant_bandwidth_hz: Option<f64>,
 }
 
 /// Build the world and the controller of a setup with the options applied.
@@ -38,6 +51,9 @@ pub fn build(setup: &Setup, opts: &LoopOptions) -> Result<(World, Controller), S
     }
     if let Some(d) = opts.decoupling {
         control.decoupling = d;
+    }
+    if let Some(m) = opts.mode {
+        control.mode = m;
     }
     let world = World::new(setup.model.clone(), sim).map_err(|e| e.to_string())?;
     let ctl = Controller::new(setup.model.clone(), control).map_err(|e| e.to_string())?;
@@ -98,7 +114,21 @@ struct Measurement {
     t: f64,
     q: Vec<f64>,
     qd: Vec<f64>,
+    /// The effort applied over the interval ending at `t` (`joint_states.effort`).
+    effort: Vec<f64>,
     error: Option<String>,
+}
+
+impl Measurement {
+    fn new(n: usize) -> Measurement {
+        Measurement {
+            t: 0.0,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            effort: vec![0.0; n],
+            error: None,
+        }
+    }
 }
 
 impl SimSink for Measurement {
@@ -106,6 +136,7 @@ impl SimSink for Measurement {
         self.t = world.time();
         self.q.copy_from_slice(world.measured_positions());
         self.qd.copy_from_slice(world.velocities());
+        self.effort.copy_from_slice(&world.truth().applied_effort);
     }
     fn truth(&mut self, _world: &World) {}
     fn event(&mut self, event: SimEvent<'_>) {
@@ -117,6 +148,9 @@ impl SimSink for Measurement {
 
 /// Run the scenario and record every control cycle.
 pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
+    if opts.mode.unwrap_or(setup.control.mode) == Mode::Observe {
+        return run_observed(setup, opts);
+    }
     let (world, ctl) = build(setup, opts)?;
     let duration = opts.duration_s.unwrap_or(setup.scenario.duration_s);
     let period = opts.control_period_s.unwrap_or(1e-3);
@@ -134,12 +168,7 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     );
     // Nothing goes stale here (`now` is the measurement's stamp and no cycle is skipped).
     let mut sup = Supervisor::new(ctl, SupervisorParams::default());
-    let mut m = Measurement {
-        t: 0.0,
-        q: vec![0.0; n],
-        qd: vec![0.0; n],
-        error: None,
-    };
+    let mut m = Measurement::new(n);
     let mut samples = Vec::with_capacity(cycles + 1);
     sim.start(0.0, &mut m);
     for _ in 0..=cycles {
@@ -157,6 +186,104 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
             return Err(e);
         }
     }
+    Ok(finish(
+        setup,
+        opts,
+        &sup,
+        &sim,
+        axes,
+        samples,
+        "control".into(),
+    ))
+}
+
+/// The robot's own controller of an observe run: the option's, the setup's, or computed
+/// torque.
+pub fn plant_controller(setup: &Setup, opts: &LoopOptions) -> Result<PlantController, String> {
+    let mut p = setup.sim.plant_controller.clone();
+    if let Some(k) = opts.plant {
+        p.kind = k;
+    }
+    if p.kind == PlantControlKind::None {
+        p.kind = PlantControlKind::ComputedTorque;
+    }
+    if let Some(b) = opts.plant_bandwidth_hz {
+        p.bandwidth_hz = b;
+    }
+    PlantController::new(&setup.model, &p, &setup.control.reference).map_err(|e| e.to_string())
+}
+
+/// Observe mode: the simulator's built-in controller drives in real time (a tick per control
+/// period), our controller estimates from each published state (positions, velocities and
+/// the efforts applied over the period before it) and commands nothing. The record's
+/// reference is the one the robot's controller follows.
+fn run_observed(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
+    let opts = LoopOptions {
+        mode: Some(Mode::Observe),
+        ..opts.clone()
+    };
+    let (world, ctl) = build(setup, &opts)?;
+    let pc = plant_controller(setup, &opts)?;
+    let kind = pc.kind();
+    let bandwidth = pc.params().bandwidth_hz;
+    let duration = opts.duration_s.unwrap_or(setup.scenario.duration_s);
+    let period = opts.control_period_s.unwrap_or(1e-3);
+    let steps_per_publish = ((period / world.dt()).round() as u64).max(1);
+    let period = world.dt() * steps_per_publish as f64;
+    let cycles = (duration / period).round() as usize;
+    let axes = arm_axes(&world);
+    let n = world.positions().len();
+    let mut sim = SimLoop::new(
+        world,
+        SimLoopParams {
+            lockstep: false,
+            steps_per_publish,
+            ..Default::default()
+        },
+    );
+    sim.set_plant_controller(Some(pc))
+        .map_err(|e| e.to_string())?;
+    let mut sup = Supervisor::new(ctl, SupervisorParams::default());
+    let mut m = Measurement::new(n);
+    let mut desired = vec![Desired::default(); n];
+    let mut samples = Vec::with_capacity(cycles + 1);
+    sim.start(0.0, &mut m);
+    for k in 0..=cycles {
+        let step = sup
+            .on_joint_state(m.t, m.t, &m.q, Some(&m.qd), Some(&m.effort))
+            .map_err(|e| e.to_string())?;
+        let crate::supervise::Answer::Cycle(out) = step.answer else {
+            return Err(format!("the simulator repeated the state at t = {} s", m.t));
+        };
+        let mut s = sample(sim.world(), out, &m.q);
+        if let Some(pc) = sim.plant_controller() {
+            pc.desired(m.t, &mut desired);
+            for (j, d) in desired.iter().enumerate() {
+                s.q_ref[j] = d.q;
+                s.qd_ref[j] = d.qd;
+            }
+        }
+        samples.push(s);
+        // The next period under the robot's own controller (the tick's `now` is only its
+        // clock; nothing here waits).
+        sim.on_tick((k + 1) as f64 * period, &mut m);
+        if let Some(e) = m.error.take() {
+            return Err(e);
+        }
+    }
+    let mode = format!("observe/{} {} Hz", kind.as_str(), bandwidth);
+    Ok(finish(setup, &opts, &sup, &sim, axes, samples, mode))
+}
+
+fn finish(
+    setup: &Setup,
+    opts: &LoopOptions,
+    sup: &Supervisor,
+    sim: &SimLoop,
+    axes: Vec<Axes>,
+    samples: Vec<Sample>,
+    mode: String,
+) -> Run {
     let p = sup.controller().params();
     let mut meta = RunMeta::new(
         &setup.name,
@@ -164,14 +291,15 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
         p.decoupling.as_str(),
         sim.world().params().noise.enabled,
     );
+    meta.mode = mode;
     if let Some(s) = opts.settle_s {
         meta.settle_s = s;
     }
-    Ok(Run {
+    Run {
         joint_names: setup.model.joint_names(),
         arm_names: setup.model.chains.iter().map(|c| c.name.clone()).collect(),
         arm_axes: axes,
         samples,
         meta,
-    })
+    }
 }

@@ -41,8 +41,6 @@ pub struct Metrics {
     pub scenario: String,
     /// Estimator name.
     pub estimator: String,
-    /// [`RunMeta::mode`](super::record::RunMeta::mode).
-    pub mode: String,
     /// Decoupling mode.
     pub decoupling: String,
     /// Whether measurement noise was on.
@@ -80,6 +78,9 @@ pub struct Metrics {
     /// `t0` up to (excluding) the first window sample with `external_active`; `null` if that
     /// interval is empty (external force already active at `t0`).
     pub free_peak_nm: Option<f64>,
+    /// [`RunMeta::mode`](super::record::RunMeta::mode): `control`, or `observe/<the robot's
+    /// own controller>`.
+    pub mode: String,
 }
 
 impl Metrics {
@@ -346,7 +347,8 @@ mod tests {
                 "wrench_rmse_n",
                 "wrench_nrmse",
                 "lag_s",
-                "free_peak_nm"
+                "free_peak_nm",
+                "mode"
             ]
         );
     }

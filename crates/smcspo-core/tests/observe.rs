@@ -142,3 +142,51 @@ fn observe_mode_needs_efforts_and_never_commands() {
         Err(TrajectoryError::Observing)
     );
 }
+
+/// The offline pairing (`smcspo scenario … --mode observe`): the simulator's built-in computed
+/// torque controller (20 Hz, as stiff as ours in contact) drives, our estimators observe.
+fn offline(preset: &str, estimator: EstimatorKind, noise: bool) -> smcspo_core::metrics::Metrics {
+    use smcspo_core::closed_loop::{self, LoopOptions};
+    use smcspo_core::sim::PlantControlKind;
+    let setup = scenario::setup(preset, None, None).unwrap();
+    let opts = LoopOptions {
+        estimator: Some(estimator),
+        noise: Some(noise),
+        mode: Some(Mode::Observe),
+        plant: Some(PlantControlKind::ComputedTorque),
+        plant_bandwidth_hz: Some(20.0),
+        ..Default::default()
+    };
+    let run = closed_loop::run(&setup, &opts).unwrap();
+    assert_eq!(run.meta.mode, "observe/computed_torque 20 Hz");
+    smcspo_core::metrics::compute_metrics(&run).unwrap()
+}
+
+#[test]
+fn offline_observe_meets_the_targets_on_the_paper_arm_and_baxter() {
+    for preset in ["IV", "baxter"] {
+        for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+            let m = offline(preset, est, false);
+            let (t, w, lag) = (
+                m.torque_nrmse.unwrap(),
+                m.wrench_nrmse.unwrap(),
+                m.lag_s.unwrap(),
+            );
+            println!(
+                "{preset} {}: torque {t:.4} wrench {w:.4} lag {lag:.3}",
+                est.as_str()
+            );
+            assert!(
+                t <= 0.05 && w <= 0.05 && lag <= 0.03,
+                "{preset} {}: {m:?}",
+                est.as_str()
+            );
+        }
+    }
+    // With the paper's encoder noise, on its arm.
+    for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+        let t = offline("IV", est, true).torque_nrmse.unwrap();
+        println!("IV {} with noise: torque {t:.4}", est.as_str());
+        assert!(t <= 0.15, "{}: {t}", est.as_str());
+    }
+}

@@ -6,10 +6,11 @@ use super::report::{self, Metrics};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use smcspo_core::closed_loop::{self, LoopOptions};
-use smcspo_core::control::{estimator::EstimatorKind, Decoupling};
+use smcspo_core::control::{estimator::EstimatorKind, Decoupling, Mode};
 use smcspo_core::model::{self, ChainData};
 use smcspo_core::params::Case;
 use smcspo_core::scenario;
+use smcspo_core::sim::PlantControlKind;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
@@ -39,6 +40,31 @@ enum EstimatorArg {
 enum DecouplingArg {
     Model,
     Paper,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum ModeArg {
+    /// SMCSPO drives the robot and estimates.
+    Control,
+    /// The simulator's built-in controller drives; SMCSPO's estimators observe.
+    Observe,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum PlantArg {
+    /// PD with gravity compensation.
+    PdGravity,
+    /// Computed torque.
+    ComputedTorque,
+}
+
+impl PlantArg {
+    fn kind(self) -> PlantControlKind {
+        match self {
+            PlantArg::PdGravity => PlantControlKind::PdGravity,
+            PlantArg::ComputedTorque => PlantControlKind::ComputedTorque,
+        }
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -81,7 +107,19 @@ enum Command {
         decoupling: Option<DecouplingArg>,
         #[arg(long, value_enum)]
         noise: Option<OnOff>,
-        /// Output directory (default out/<case>_<estimator>_<decoupling>_noise-<on|off>).
+        /// control: SMCSPO drives; observe: the simulator's own controller drives and
+        /// SMCSPO's estimators observe its positions and efforts (default: the preset's).
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+        /// The robot's own controller in observe mode (default: sim.plant_controller, else
+        /// computed-torque).
+        #[arg(long, value_enum)]
+        plant_controller: Option<PlantArg>,
+        /// Its closed-loop bandwidth (Hz; default sim.plant_controller.bandwidth_hz).
+        #[arg(long)]
+        plant_bandwidth: Option<f64>,
+        /// Output directory (default out/<case>_<estimator>_<decoupling>_noise-<on|off>, with
+        /// _observe for observe mode).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print only the metrics JSON line.
@@ -91,12 +129,17 @@ enum Command {
         #[arg(long, default_value_t = 1.0)]
         settle: f64,
     },
-    /// Run every case × estimator × decoupling × noise and write the Markdown metrics table.
+    /// Run every case × estimator × decoupling × noise and write the Markdown metrics table;
+    /// with --mode observe, every case and baxter × estimator × noise under the robot's own
+    /// controller: computed torque at 20 Hz (as stiff as ours in contact) and PD with gravity
+    /// compensation at 5 Hz (a compliant robot).
     Table {
         #[arg(long)]
         out: Option<PathBuf>,
         #[arg(long)]
         params: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "control")]
+        mode: ModeArg,
     },
     /// Benchmarks of the dynamics (per arm), the simulator step and the control cycle (whole
     /// robot) of a preset's robot.
@@ -171,21 +214,35 @@ fn run(cmd: Command) -> Result<(), String> {
             estimator,
             decoupling,
             noise,
+            mode,
+            plant_controller,
+            plant_bandwidth,
             out,
             json,
             settle,
         } => {
-            let opts = options(estimator, decoupling, noise, settle);
+            let mut opts = options(estimator, decoupling, noise, settle);
+            opts.mode = mode.map(|m| match m {
+                ModeArg::Control => Mode::Control,
+                ModeArg::Observe => Mode::Observe,
+            });
+            opts.plant = plant_controller.map(PlantArg::kind);
+            opts.plant_bandwidth_hz = plant_bandwidth;
             let robot = robot.robot()?;
             let setup = scenario::setup(&name, robot.as_ref(), params.as_deref())?;
             let run = closed_loop::run(&setup, &opts)?;
             let dir = out.unwrap_or_else(|| {
                 PathBuf::from(format!(
-                    "out/{}_{}_{}_noise-{}",
+                    "out/{}_{}_{}_noise-{}{}",
                     setup.name,
                     run.meta.estimator,
                     run.meta.decoupling,
-                    if run.meta.noise { "on" } else { "off" }
+                    if run.meta.noise { "on" } else { "off" },
+                    if run.meta.mode == "control" {
+                        ""
+                    } else {
+                        "_observe"
+                    }
                 ))
             });
             let rep = report::write_run_report(&run, &dir).map_err(|e| e.to_string())?;
@@ -201,9 +258,13 @@ fn run(cmd: Command) -> Result<(), String> {
             );
             Ok(())
         }
-        Command::Table { out, params } => {
-            let rows = table_runs(params.as_deref())?;
-            let md = report::markdown_table(&rows);
+        Command::Table { out, params, mode } => {
+            let md = if mode == ModeArg::Observe {
+                let rows = observe_table_runs(params.as_deref())?;
+                report::observe_table(&rows)
+            } else {
+                report::markdown_table(&table_runs(params.as_deref())?)
+            };
             match out {
                 Some(p) => {
                     std::fs::write(&p, &md).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -265,6 +326,44 @@ pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
                         estimator: Some(estimator),
                         decoupling: Some(decoupling),
                         noise: Some(noise),
+                        ..Default::default()
+                    };
+                    let run = closed_loop::run(&setup, &opts)?;
+                    rows.push(report::compute_metrics(&run).map_err(|e| e.to_string())?);
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The presets of the observe table: the paper's cases and the real robot.
+pub const OBSERVE_PRESETS: [&str; 5] = ["I", "II", "III", "IV", "baxter"];
+
+/// The robots' own controllers of the observe table: computed torque as stiff as SMCSPO in
+/// contact (20 Hz), and a compliant PD with gravity compensation (5 Hz; it rings in hard
+/// contact at 20 Hz).
+pub const OBSERVE_PLANTS: [(PlantControlKind, f64); 2] = [
+    (PlantControlKind::ComputedTorque, 20.0),
+    (PlantControlKind::PdGravity, 5.0),
+];
+
+/// Observe mode: every preset of [`OBSERVE_PRESETS`] × [`OBSERVE_PLANTS`] × noise ×
+/// estimator, `model` decoupling (the `paper` one would estimate gravity as external torque).
+pub fn observe_table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
+    let mut rows = Vec::new();
+    for name in OBSERVE_PRESETS {
+        let setup = scenario::setup(name, None, params)?;
+        for (plant, bandwidth) in OBSERVE_PLANTS {
+            for noise in [false, true] {
+                for estimator in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+                    let opts = LoopOptions {
+                        estimator: Some(estimator),
+                        decoupling: Some(Decoupling::Model),
+                        noise: Some(noise),
+                        mode: Some(Mode::Observe),
+                        plant: Some(plant),
+                        plant_bandwidth_hz: Some(bandwidth),
                         ..Default::default()
                     };
                     let run = closed_loop::run(&setup, &opts)?;
