@@ -104,7 +104,7 @@ static OWN: &[Row] = &[
     ),
     Row::new(
         "mode",
-        "control (SMCSPO drives and estimates) | observe (another controller drives: no command, estimates from joint_states efforts)",
+        "control (SMCSPO drives) | observe (estimates only, from joint_states efforts)",
         |c| ParameterValue::String(c.control.mode.as_str().into()),
         |c, v| {
             c.control.mode = value::parsed::<Mode>(v)?;

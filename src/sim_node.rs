@@ -216,7 +216,7 @@ static OWN: &[Row] = &[
     })),
     Row::new(
         "plant_controller",
-        "the robot's own controller: none (joint_effort drives) | pd_gravity | computed_torque (real time; follows the scenario's reference and ~/joint_trajectory)",
+        "the robot's own: none (joint_effort drives) | pd_gravity | computed_torque (~/joint_trajectory)",
         |c| ParameterValue::String(c.sim.plant_controller.kind.as_str().into()),
         |c, v| {
             c.sim.plant_controller.kind = value::parsed::<PlantControlKind>(v)?;
@@ -226,7 +226,7 @@ static OWN: &[Row] = &[
     .from_file(),
     Row::new(
         "plant_bandwidth_hz",
-        "bandwidth of plant_controller (Hz; keep 2π·bandwidth/rate_hz ≪ 1)",
+        "its bandwidth (Hz)",
         |c| ParameterValue::Double(c.sim.plant_controller.bandwidth_hz),
         |c, v| {
             c.sim.plant_controller.bandwidth_hz = value::f64(v)?;
