@@ -144,7 +144,18 @@ where
 }
 
 fn read(path: &Path, name: &str) -> Result<String, ParamError> {
-    std::fs::read_to_string(path).map_err(|e| ParamError::new(name, format!("cannot read: {e}")))
+    std::fs::read_to_string(path).map_err(|e| cannot_read(path, name, &e))
+}
+
+/// A file that cannot be read: the package's data file that no place has names every place
+/// looked in ([`crate::data::NotFound`]); any other path, the I/O error.
+pub fn cannot_read(path: &Path, name: &str, e: &std::io::Error) -> ParamError {
+    match crate::data::missing(path) {
+        Some(nf) if e.kind() == std::io::ErrorKind::NotFound => {
+            ParamError::new(nf.relative.clone(), nf.reason())
+        }
+        _ => ParamError::new(name, format!("cannot read: {e}")),
+    }
 }
 
 /// Streams the top-level mapping so that serde_yaml_ng keeps its line numbers and key paths

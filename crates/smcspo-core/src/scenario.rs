@@ -56,7 +56,8 @@ pub struct RobotParams {
 }
 
 impl RobotParams {
-    /// The URDF's path: absolute, or in the package's data directory.
+    /// The URDF's path: absolute, or as [`crate::data::file`] finds it (a file that no place has
+    /// fails in [`load_model`] naming them all).
     pub fn urdf_path(&self) -> PathBuf {
         if self.urdf.is_absolute() {
             self.urdf.clone()
@@ -106,7 +107,8 @@ pub struct Setup {
     pub scenario: ScenarioParams,
 }
 
-/// Default file locations in the package's data directory ([`crate::data::package_dir`]).
+/// Default files of the package, as [`crate::data::file`] finds them (the installed share
+/// directory, or the source tree; a file that no place has fails to load naming them all).
 pub fn default_urdf() -> PathBuf {
     crate::data::file("urdf/dual_arm.urdf")
 }
@@ -137,6 +139,9 @@ pub fn preset_name(file: &Path) -> String {
 
 /// Load the model with the given arms (`(name, tip link)`).
 pub fn load_model(urdf: &Path, arms: &[(&str, &str)]) -> Result<Model, String> {
+    if let Some(nf) = crate::data::missing(urdf) {
+        return Err(nf.to_string());
+    }
     model::load_file(urdf, arms, model::GRAVITY).map_err(|e| e.to_string())
 }
 
@@ -147,7 +152,8 @@ const SECTIONS: [&str; 4] = ["robot", "scenario", "sim", "control"];
 /// file, the key and the line); the overlays are merged later.
 pub fn load_preset(path: &Path) -> Result<Preset, String> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| params::cannot_read(path, &name, &e).to_string())?;
     let raw: PresetRaw = params::from_yaml_str(&name, &text).map_err(|e| e.to_string())?;
     if raw.sim.is_some() {
         params::section_among::<SimParams>(&name, &text, "sim", &SECTIONS)
