@@ -14,6 +14,12 @@
     scenario: "IV"
     # hold this CPU wake-up latency (µs, /dev/cpu_dma_latency) while running; -1: none
     cpu_dma_latency_us: 0
+    # outputs: reliable | best_effort
+    qos_reliability: "reliable"
+    # outputs: volatile | transient_local
+    qos_durability: "volatile"
+    # outputs: keep-last depth
+    qos_depth: 10
 
 smcspo_controller:
   ros__parameters:

@@ -6,7 +6,7 @@
 //! stamps and its own clock, and publishes what comes out; what a stamp means, when input is
 //! stale and what to command then are the core's ([`smcspo_core::supervise`]).
 
-use crate::messages::{effort_command, named_sample, trajectory, wrench_stamped};
+use crate::messages::{diagnostics, effort_command, named_sample, trajectory, wrench_stamped};
 use crate::node_common::{self, NodeCommon};
 use crate::robot_description;
 use futures::StreamExt;
@@ -14,8 +14,8 @@ use ros2_client::ParameterValue;
 use ros2_infra::args::RosArgs;
 use ros2_infra::logging::RateLimited;
 use ros2_infra::msgs::{
-    time_to_secs_f64, Float64MultiArray, JointState, JointTrajectory, StringMsg, Trigger,
-    TriggerResponse, WrenchStamped,
+    time_to_secs_f64, wall_stamp, DiagnosticArray, Float64MultiArray, JointState, JointTrajectory,
+    StringMsg, Trigger, TriggerResponse, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 use ros2_infra::params::{value, ParamDef, ParamTable, ParamValues, Range};
@@ -28,6 +28,7 @@ use smcspo_core::control::{
 use smcspo_core::joints::{joint_order, JointInput, LockedInput};
 use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
+use smcspo_core::supervise::health::ControllerHealth;
 use smcspo_core::supervise::{
     Answer, SafeCommand, Supervisor, SupervisorParams, STATE_TIMEOUT_RANGE,
 };
@@ -241,9 +242,10 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
 
     let e = |e: ros2_infra::node::RosError| e.to_string();
     let observe = cfg.control.mode == Mode::Observe;
+    let out_qos = cfg.common.qos.profile();
     // Observe mode commands nothing: no effort publisher in the graph, no trajectory input.
     let effort_pub = (!observe)
-        .then(|| node.create_publisher::<Float64MultiArray>("joint_effort", qos::PUBLISHER))
+        .then(|| node.create_publisher::<Float64MultiArray>("joint_effort", out_qos.clone()))
         .transpose()
         .map_err(e)?;
     let traj_sub = (!observe)
@@ -252,30 +254,43 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         })
         .transpose()
         .map_err(e)?;
+    // Per arm: the wrench in the end-effector frame, and in the base frame (the URDF's root
+    // link), both at and about the end-effector origin.
     let mut wrench_pubs = Vec::new();
+    let mut base_pubs = Vec::new();
     for c in &model.chains {
         wrench_pubs.push(
             node.create_publisher::<WrenchStamped>(
                 &format!("{}_arm/reaction_wrench", c.name),
-                qos::PUBLISHER,
+                out_qos.clone(),
+            )
+            .map_err(e)?,
+        );
+        base_pubs.push(
+            node.create_publisher::<WrenchStamped>(
+                &format!("{}_arm/reaction_wrench_in_base", c.name),
+                out_qos.clone(),
             )
             .map_err(e)?,
         );
     }
     let ext_pub = node
-        .create_publisher::<JointState>("external_torque", qos::PUBLISHER)
+        .create_publisher::<JointState>("external_torque", out_qos.clone())
         .map_err(e)?;
     let des_pub = (!observe)
-        .then(|| node.create_publisher::<JointState>("desired_joint_states", qos::PUBLISHER))
+        .then(|| node.create_publisher::<JointState>("desired_joint_states", out_qos.clone()))
         .transpose()
         .map_err(e)?;
     let est_pub = node
-        .create_publisher::<JointState>("~/estimated_joint_states", qos::PUBLISHER)
+        .create_publisher::<JointState>("~/estimated_joint_states", out_qos.clone())
         .map_err(e)?;
     let js_sub = node
         .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    let diag_pub = node
+        .create_publisher::<DiagnosticArray>("/diagnostics", qos::PUBLISHER)
+        .map_err(e)?;
     node.start_spinner().map_err(e)?;
     // Held from here (start-up checks passed) until the node exits.
     let _latency = ros2_infra::latency::hold(cfg.common.cpu_dma_latency_us);
@@ -306,7 +321,15 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let now = || started.elapsed().as_secs_f64();
     let mut ticker = tokio::time::interval(TICK);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut diag_ticker = tokio::time::interval(Duration::from_secs(1));
+    diag_ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let fqn = node.names().fully_qualified_node_name();
+    let mut health = ControllerHealth::new(fqn.trim_start_matches('/'), &model);
     let tips: Vec<String> = model.chains.iter().map(|c| c.tip_link.clone()).collect();
+    let base = model
+        .chains
+        .first()
+        .map_or_else(String::new, |c| c.root_link.clone());
     let safe = cfg.supervisor.safe_command.describe();
 
     {
@@ -355,6 +378,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                         sup.controller_mut().set_locked(i, q);
                     });
                     let stamp = msg.header.stamp;
+                    let t_in = now();
                     let step = match sup.on_joint_state(now(), time_to_secs_f64(stamp), &q, has_v.then_some(&qd[..]), has_e.then_some(&eff[..])) {
                         Ok(s) => s,
                         Err(e) => {
@@ -370,6 +394,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     }
                     let mut ok = effort_pub.as_ref().is_none_or(|p| p.publish(effort_command(step.answer.effort(), &order, &mut effort_buf)).is_ok());
                     if let Answer::Cycle(out) = step.answer {
+                        health.on_cycle(time_to_secs_f64(stamp), now() - t_in, out);
                         if let Some(p) = &des_pub {
                             ok &= p.publish(JointState::new(stamp, &model_joints, &out.q_des, &out.qd_des, &[])).is_ok();
                         }
@@ -378,6 +403,9 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                             ok &= ext_pub.publish(JointState::new(stamp, &model_joints, &[], &[], &out.tau_ext)).is_ok();
                             for ((p, w), tip) in wrench_pubs.iter().zip(&out.wrench).zip(&tips) {
                                 ok &= p.publish(wrench_stamped(stamp, tip, w)).is_ok();
+                            }
+                            for (p, w) in base_pubs.iter().zip(&out.wrench_base) {
+                                ok &= p.publish(wrench_stamped(stamp, &base, w)).is_ok();
                             }
                         }
                     }
@@ -396,6 +424,11 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     if let (Some(e), Some(p)) = (tick.safe_effort, &effort_pub) {
                         let _ = p.publish(effort_command(e, &order, &mut effort_buf));
                     }
+                }
+                _ = diag_ticker.tick() => {
+                    let t = now();
+                    let report = health.report(t, &sup);
+                    let _ = diag_pub.publish(diagnostics(wall_stamp(), &fqn, &report));
                 }
                 Some(msg) = trajs.next() => {
                     let msg = match msg {

@@ -1,11 +1,13 @@
 //! Between the core's types and ROS 2 messages.
 
 use ros2_infra::msgs::{
-    time_to_secs_f64, Float64MultiArray, JointState, JointTrajectory, Time, WrenchStamped,
+    time_to_secs_f64, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState,
+    JointTrajectory, KeyValue, Time, WrenchStamped,
 };
 use smcspo_core::joints::NamedSample;
 use smcspo_core::model::Wrench;
 use smcspo_core::reference::{Trajectory, TrajectoryPoint};
+use smcspo_core::supervise::health::Status;
 
 /// A `joint_states` message as the core's named joint sample (borrowed, no copy).
 pub fn named_sample(m: &JointState) -> NamedSample<'_> {
@@ -47,6 +49,33 @@ pub fn trajectory(m: &JointTrajectory) -> Trajectory {
                 positions: p.positions.clone(),
                 velocities: p.velocities.clone(),
                 accelerations: p.accelerations.clone(),
+            })
+            .collect(),
+    }
+}
+
+/// A health report as `diagnostic_msgs/DiagnosticArray`, `hardware_id` the node's name.
+pub fn diagnostics(stamp: Time, hardware_id: &str, report: &[Status]) -> DiagnosticArray {
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: report
+            .iter()
+            .map(|s| DiagnosticStatus {
+                level: s.level as u8,
+                name: s.name.clone(),
+                message: s.message.clone(),
+                hardware_id: hardware_id.to_string(),
+                values: s
+                    .values
+                    .iter()
+                    .map(|(k, v)| KeyValue {
+                        key: k.clone(),
+                        value: v.clone(),
+                    })
+                    .collect(),
             })
             .collect(),
     }

@@ -4,6 +4,7 @@
 use crate::robot_description::RobotSource;
 use ros2_client::ParameterValue;
 use ros2_infra::params::{value, ParamDef};
+use ros2_infra::qos::OutputQos;
 
 /// The configuration both nodes share.
 #[derive(Clone, Debug, PartialEq)]
@@ -15,6 +16,8 @@ pub struct NodeCommon {
     /// Positions of locked joints (moving joints on no arm's path) as `NAME=VALUE`.
     pub locked_joints: Vec<String>,
     pub cpu_dma_latency_us: i64,
+    /// QoS of the node's outputs (not `/clock`).
+    pub qos: ros2_infra::qos::OutputQos,
 }
 
 impl NodeCommon {
@@ -24,6 +27,7 @@ impl NodeCommon {
             scenario: "IV".into(),
             locked_joints: Vec::new(),
             cpu_dma_latency_us: 0,
+            qos: ros2_infra::qos::OutputQos::default(),
         }
     }
 }
@@ -50,7 +54,7 @@ macro_rules! has_common {
 }
 
 /// The shared rows of a node's parameter table.
-pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
+pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 9] {
     [
         ParamDef::<C>::new(
             "robot_description_file",
@@ -113,6 +117,40 @@ pub const fn rows<C: HasCommon>() -> [ParamDef<C>; 6] {
             },
         )
         .range(ros2_infra::latency::RANGE),
+        ParamDef::<C>::new(
+            "qos_reliability",
+            "outputs: reliable | best_effort",
+            |c| ParameterValue::String(c.common().qos.reliability_str().into()),
+            |c, v| {
+                c.common_mut().qos.reliable = OutputQos::parse_reliability(&value::string(v)?)?;
+                Ok(())
+            },
+        ),
+        ParamDef::<C>::new(
+            "qos_durability",
+            "outputs: volatile | transient_local",
+            |c| ParameterValue::String(c.common().qos.durability_str().into()),
+            |c, v| {
+                c.common_mut().qos.transient_local =
+                    OutputQos::parse_durability(&value::string(v)?)?;
+                Ok(())
+            },
+        ),
+        ParamDef::<C>::new(
+            "qos_depth",
+            "outputs: keep-last depth",
+            |c| ParameterValue::Integer(c.common().qos.depth as i64),
+            |c, v| {
+                let d = value::i64(v)?;
+                c.common_mut().qos.depth =
+                    usize::try_from(d).map_err(|_| format!("depth {d} is not positive"))?;
+                Ok(())
+            },
+        )
+        .range(Some(ros2_infra::params::Range::Integer {
+            min: ros2_infra::qos::DEPTH_RANGE.0,
+            max: ros2_infra::qos::DEPTH_RANGE.1,
+        })),
     ]
 }
 

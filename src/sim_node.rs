@@ -6,7 +6,7 @@
 //! `joint_states` carries the efforts it applied, as a controlled robot reports them. A thin
 //! adapter: when to step, hold or publish is the core's ([`smcspo_core::supervise::sim_loop`]).
 
-use crate::messages::{trajectory, wrench_stamped};
+use crate::messages::{diagnostics, trajectory, wrench_stamped};
 use crate::node_common::{self, NodeCommon};
 use crate::robot_description;
 use futures::StreamExt;
@@ -14,8 +14,8 @@ use ros2_client::{ParameterValue, Publisher};
 use ros2_infra::args::RosArgs;
 use ros2_infra::logging::RateLimited;
 use ros2_infra::msgs::{
-    stamp_from_secs, Clock, Float64MultiArray, JointState, JointTrajectory, StringMsg, Trigger,
-    TriggerResponse, WrenchStamped,
+    stamp_from_secs, wall_stamp, Clock, DiagnosticArray, Float64MultiArray, JointState,
+    JointTrajectory, StringMsg, Trigger, TriggerResponse, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 use ros2_infra::params::{value, ParamDef, ParamTable, Range};
@@ -497,29 +497,30 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
         .map_err(|e| format!("parameter 'plant_controller': {e}"))?;
 
     let e = |e: ros2_infra::node::RosError| e.to_string();
+    let out_qos = cfg.common.qos.profile();
     let mut wrench = Vec::new();
     for c in &model.chains {
         wrench.push(
             node.create_publisher::<WrenchStamped>(
                 &format!("sim/{}_arm/contact_wrench", c.name),
-                qos::PUBLISHER,
+                out_qos.clone(),
             )
             .map_err(e)?,
         );
     }
     let mut pubs = Publishers {
         js: node
-            .create_publisher("joint_states", qos::PUBLISHER)
+            .create_publisher("joint_states", out_qos.clone())
             .map_err(e)?,
         truth_js: node
-            .create_publisher("sim/true_joint_states", qos::PUBLISHER)
+            .create_publisher("sim/true_joint_states", out_qos.clone())
             .map_err(e)?,
         clock: node
             .create_publisher("/clock", qos::CLOCK_PUBLISHER)
             .map_err(e)?,
         wrench,
         ext: node
-            .create_publisher("sim/external_torque", qos::PUBLISHER)
+            .create_publisher("sim/external_torque", out_qos.clone())
             .map_err(e)?,
         names: names.clone(),
         js_names: names
@@ -547,6 +548,9 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
         .transpose()
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    let diag_pub = node
+        .create_publisher::<DiagnosticArray>("/diagnostics", qos::PUBLISHER)
+        .map_err(e)?;
     // Live wrenches (Gazebo's persistent apply-wrench): header.frame_id names the link, the
     // wrench is in that link's frame at its origin, held until replaced; zero releases it.
     let wrench_sub = node
@@ -576,6 +580,10 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
     let mut cmd = vec![0.0; names.len()];
     let mut limiter = RateLimited::new(Duration::from_secs(2));
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let fqn = node.names().fully_qualified_node_name();
+    let mut health = smcspo_core::supervise::health::SimHealth::default();
+    let mut diag_ticker = tokio::time::interval(Duration::from_secs(1));
+    diag_ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut ticker = Ticker::start(if lockstep {
         Duration::from_millis(100)
     } else {
@@ -666,6 +674,11 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
                     }
                 }
                 _ = ticker.tick() => sim.on_tick(now(), &mut pubs),
+                _ = diag_ticker.tick() => {
+                    let t = now();
+                    let report = health.report(fqn.trim_start_matches('/'), t, &sim.stats(t), sim.is_frozen(), sim.is_holding_zero());
+                    let _ = diag_pub.publish(diagnostics(wall_stamp(), &fqn, &report));
+                }
                 Some(m) = trajs.next() => {
                     let m = match m {
                         Ok((m, _)) => m,

@@ -62,6 +62,8 @@ CONTROLLER_PUBLISHES = {
     "/joint_effort": Float64MultiArray,
     "/left_arm/reaction_wrench": WrenchStamped,
     "/right_arm/reaction_wrench": WrenchStamped,
+    "/left_arm/reaction_wrench_in_base": WrenchStamped,
+    "/right_arm/reaction_wrench_in_base": WrenchStamped,
     "/external_torque": JointState,
     "/desired_joint_states": JointState,
     f"/{CTL}/estimated_joint_states": JointState,
@@ -278,7 +280,8 @@ def test_messages_decode_with_reliable_and_best_effort_readers(start_nodes, peer
         for m in msgs:
             if isinstance(m, WrenchStamped):
                 arm = "left" if "left_arm" in topic else "right"
-                check_wrench(m, {f"{arm}_ee"})
+                # The base-frame estimate is in the URDF's root link's frame.
+                check_wrench(m, {"world" if topic.endswith("_in_base") else f"{arm}_ee"})
                 # Stamps are sim time (from joint_states), not the wall clock.
                 assert 0.0 <= secs(m.header.stamp) <= clock_max + 1.0, (where, m.header)
                 if not topic.startswith("/sim/"):
@@ -632,6 +635,7 @@ CHANGED = {  # a valid value different from the file's for every key (arms: the 
     "mode": "lockstep", "rate_hz": 500.0, "command_timeout": 0.2, "noise": False,
     "cpu_dma_latency_us": -1, "loop_period": 100.0, "lockstep_subscribers": 0,
     "apply_wrench_ramp": 0.2,
+    "qos_reliability": "best_effort", "qos_durability": "transient_local", "qos_depth": 20,
 }
 
 

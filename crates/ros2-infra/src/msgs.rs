@@ -109,6 +109,33 @@ impl JointState {
     }
 }
 
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+ros_msg!(KeyValue, "diagnostic_msgs", "KeyValue");
+
+/// `diagnostic_msgs/msg/DiagnosticStatus` (`level` is a `byte`: OK 0, WARN 1, ERROR 2, STALE 3).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+ros_msg!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus");
+
+/// `diagnostic_msgs/msg/DiagnosticArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+ros_msg!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray");
+
 /// `builtin_interfaces/msg/Duration`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DurationMsg {
@@ -312,6 +339,15 @@ pub fn time_from_secs_f64(secs: f64) -> Result<Time, TimeError> {
 /// seconds of the wire form) as zero: for stamps computed from a clock that is known finite.
 pub fn stamp_from_secs(secs: f64) -> Time {
     time_from_secs_f64(secs).unwrap_or(Time::ZERO)
+}
+
+/// The system (wall) clock as a ROS time, as a node without `use_sim_time` stamps: for
+/// `/diagnostics`, which is about the process in real time.
+pub fn wall_stamp() -> Time {
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    Time::from_nanos(i64::try_from(d.as_nanos()).unwrap_or(0))
 }
 
 /// A ROS time in seconds (f64 keeps ~0.1 µs resolution near 2^31 s).

@@ -81,6 +81,87 @@ pub const fn reliable_waiting(depth: usize, wait: Duration) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
+/// The QoS of a node's ordinary outputs, as parameters set it (`qos_reliability`,
+/// `qos_durability`, `qos_depth`); the default is [`PUBLISHER`]. Who then matches (DDS rules,
+/// [`compatible`]): a reliable writer serves reliable and best-effort readers, a best-effort
+/// one only best-effort readers (not `ros2 topic echo`'s default, nor rclpy's); a
+/// transient-local writer serves volatile and transient-local (late-joining, latched) readers,
+/// a volatile one only volatile readers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutputQos {
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub depth: usize,
+}
+
+impl Default for OutputQos {
+    fn default() -> Self {
+        OutputQos {
+            reliable: true,
+            transient_local: false,
+            depth: DEFAULT_DEPTH,
+        }
+    }
+}
+
+/// Range of `qos_depth`.
+pub const DEPTH_RANGE: (i64, i64) = (1, 10_000);
+
+impl OutputQos {
+    /// The publisher profile: as [`PUBLISHER`] (a full send window never blocks) with these
+    /// three policies.
+    pub fn profile(&self) -> QosProfile {
+        QosProfile::publisher_default()
+            .reliability(if self.reliable {
+                Reliability::Reliable {
+                    when_full: WhenFull::Fail,
+                }
+            } else {
+                Reliability::BestEffort
+            })
+            .durability(if self.transient_local {
+                Durability::TransientLocal
+            } else {
+                Durability::Volatile
+            })
+            .history(History::KeepLast { depth: self.depth })
+    }
+
+    pub fn reliability_str(&self) -> &'static str {
+        if self.reliable {
+            "reliable"
+        } else {
+            "best_effort"
+        }
+    }
+
+    pub fn durability_str(&self) -> &'static str {
+        if self.transient_local {
+            "transient_local"
+        } else {
+            "volatile"
+        }
+    }
+
+    /// `reliable` | `best_effort`.
+    pub fn parse_reliability(s: &str) -> Result<bool, String> {
+        match s {
+            "reliable" => Ok(true),
+            "best_effort" => Ok(false),
+            _ => Err(format!("'{s}' is not reliable or best_effort")),
+        }
+    }
+
+    /// `volatile` | `transient_local`.
+    pub fn parse_durability(s: &str) -> Result<bool, String> {
+        match s {
+            "volatile" => Ok(false),
+            "transient_local" => Ok(true),
+            _ => Err(format!("'{s}' is not volatile or transient_local")),
+        }
+    }
+}
+
 /// Whether a writer with `offered` QoS and a reader with `requested` QoS match, by the DDS
 /// "requested vs offered" rules for the two policies this package sets (DDS 1.4, 2.2.3):
 /// reliability (a reliable writer serves any reader, a best-effort one only best-effort
@@ -130,6 +211,32 @@ mod tests {
         // writer: only our latched publisher serves it.
         assert!(!compatible(&PUBLISHER, &rcl(true, true)));
         assert!(compatible(&LATCHED_PUBLISHER, &rcl(true, true)));
+    }
+
+    #[test]
+    fn output_qos_by_parameter_matches_as_documented() {
+        assert_eq!(OutputQos::default().profile(), PUBLISHER);
+        let be = OutputQos {
+            reliable: false,
+            ..Default::default()
+        };
+        assert!(compatible(&be.profile(), &rcl(false, false)));
+        assert!(
+            !compatible(&be.profile(), &rcl(true, false)),
+            "echo's default misses it"
+        );
+        let latched = OutputQos {
+            transient_local: true,
+            depth: 1,
+            ..Default::default()
+        };
+        for reader in [rcl(true, false), rcl(false, false), rcl(true, true)] {
+            assert!(compatible(&latched.profile(), &reader));
+        }
+        assert_eq!(OutputQos::parse_reliability("best_effort"), Ok(false));
+        assert!(OutputQos::parse_durability("durable")
+            .unwrap_err()
+            .contains("'durable'"));
     }
 
     #[test]

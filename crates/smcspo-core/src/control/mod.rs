@@ -10,7 +10,7 @@ pub use crate::reference;
 pub mod spo;
 pub mod wrench;
 
-use crate::model::{self, ChainData, LinkFrame, Model, Wrench};
+use crate::model::{self, ChainData, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::{check_positive, check_range, ParamError, Validate};
 use crate::reference::{References, Trajectory, TrajectoryError};
 use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
@@ -282,6 +282,10 @@ pub struct ControlOutput {
     pub tau_ext: Vec<f64>,
     /// Estimated wrench of the environment on each end effector, in the end-effector frame.
     pub wrench: Vec<Wrench<LinkFrame>>,
+    /// The same wrench in the base frame (the URDF's root link), still at and about the
+    /// end-effector origin: `[R F; R N]`, R the tip's orientation at θ̂ (the configuration the
+    /// estimate was solved at).
+    pub wrench_base: Vec<Wrench<WorldFrame>>,
     /// False while the observers converge after a (re)start.
     pub estimate_valid: bool,
     /// True on the cycle that (re)initialised the observers.
@@ -448,6 +452,7 @@ impl Controller {
                 psi_hat: vec![0.0; n],
                 tau_ext: vec![0.0; n],
                 wrench: vec![Wrench::ZERO; model.chains.len()],
+                wrench_base: vec![Wrench::ZERO; model.chains.len()],
                 ..Default::default()
             },
             model,
@@ -879,6 +884,7 @@ impl Controller {
                 &out.tau_ext[o..o + k],
                 self.params.wrench_damping,
             );
+            out.wrench_base[a] = out.wrench[a].in_world(&rot);
         }
         out.estimate_valid = t >= self.t_valid_from;
         Ok(&self.out)

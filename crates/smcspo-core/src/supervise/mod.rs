@@ -4,6 +4,7 @@
 //! simulator node and the offline closed loop run the same code.
 
 pub mod controller;
+pub mod health;
 pub mod sim_loop;
 
 pub use controller::{

@@ -280,6 +280,11 @@ impl SimLoop {
         &self.params
     }
 
+    /// No command for the timeout: zero effort applied (real time).
+    pub fn is_holding_zero(&self) -> bool {
+        self.holding_zero
+    }
+
     /// The world stopped on a non-finite state (until [`SimLoop::reset`]).
     pub fn is_frozen(&self) -> bool {
         self.frozen
