@@ -146,9 +146,22 @@ fn observe_mode_needs_efforts_and_never_commands() {
 /// The offline pairing (`smcspo scenario … --mode observe`): the simulator's built-in computed
 /// torque controller (20 Hz, as stiff as ours in contact) drives, our estimators observe.
 fn offline(preset: &str, estimator: EstimatorKind, noise: bool) -> smcspo_core::metrics::Metrics {
+    offline_at(preset, estimator, noise, None)
+}
+
+/// [`offline`] with the observer bandwidth λd (rad/s) of every joint set.
+fn offline_at(
+    preset: &str,
+    estimator: EstimatorKind,
+    noise: bool,
+    lambda_d: Option<f64>,
+) -> smcspo_core::metrics::Metrics {
     use smcspo_core::closed_loop::{self, LoopOptions};
     use smcspo_core::sim::PlantControlKind;
-    let setup = scenario::setup(preset, None, None).unwrap();
+    let mut setup = scenario::setup(preset, None, None).unwrap();
+    if let Some(l) = lambda_d {
+        setup.control.design.lambda_d = l;
+    }
     let opts = LoopOptions {
         estimator: Some(estimator),
         noise: Some(noise),
@@ -189,4 +202,32 @@ fn offline_observe_meets_the_targets_on_the_paper_arm_and_baxter() {
         println!("IV {} with noise: torque {t:.4}", est.as_str());
         assert!(t <= 0.15, "{}: {t}", est.as_str());
     }
+}
+
+/// The noise trade-off on Baxter (docs/observe.md): the default λd = 120 rad/s misses the
+/// noise target there (0.177); λd = 100 meets every target on both robots, the lag on its bound.
+#[test]
+fn at_a_lower_bandwidth_the_spo_meets_every_observe_target_on_both_robots() {
+    for preset in ["IV", "baxter"] {
+        let m = offline_at(preset, EstimatorKind::Spo, false, Some(100.0));
+        let (t, w, lag) = (
+            m.torque_nrmse.unwrap(),
+            m.wrench_nrmse.unwrap(),
+            m.lag_s.unwrap(),
+        );
+        let noisy = offline_at(preset, EstimatorKind::Spo, true, Some(100.0));
+        let tn = noisy.torque_nrmse.unwrap();
+        println!("{preset} λd 100: torque {t:.4} wrench {w:.4} lag {lag:.3}; with noise {tn:.4}");
+        assert!(
+            t <= 0.05 && w <= 0.05 && lag <= 0.03 + 1e-12 && tn <= 0.15,
+            "{preset}"
+        );
+    }
+    let default = offline("baxter", EstimatorKind::Spo, true)
+        .torque_nrmse
+        .unwrap();
+    assert!(
+        default > 0.15,
+        "the default design misses it on Baxter ({default}): docs say so"
+    );
 }
