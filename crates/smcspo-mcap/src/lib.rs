@@ -20,6 +20,9 @@
 
 pub mod definitions;
 
+/// The MCAP crate this one writes with (its reader, for tests and tools).
+pub use mcap;
+
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
