@@ -1,18 +1,24 @@
 //! Watches a running pair of nodes over DDS and rebuilds the offline tool's record from the
 //! topics, joined by stamp: the estimates of the controller against the simulator's ground
 //! truth. Used by the demo (a live line every 0.5 s, the metrics at the end) and by the tests
-//! that hold the DDS loop to the offline loop.
+//! that hold the DDS loop to the offline loop. With `--record FILE.mcap` it also records every
+//! topic of the pair it receives, as rosbag2 writes MCAP ([`Recording`]).
 
 use futures::StreamExt;
+use ros2_client::qos::{Durability, History, QosProfile, Reliability};
 use ros2_client::Subscription;
-use ros2_infra::msgs::{time_to_secs_f64, JointState, Time, WrenchStamped};
+use ros2_infra::msgs::{
+    time_to_secs_f64, Clock, Float64MultiArray, JointState, Time, WrenchStamped,
+};
 use ros2_infra::node::RosNode;
 use ros2_infra::qos;
 use smcspo_core::closed_loop::force_acts;
 use smcspo_core::model::{LinkFrame, Wrench};
 use smcspo_core::record::{Axes, Run, RunMeta, Sample};
+use smcspo_mcap::{Channel, FileRecorder, Offered, Recordable};
 use std::collections::BTreeMap;
-use std::time::{Duration, Instant};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime};
 
 #[derive(Default, Clone)]
 struct Partial {
@@ -109,6 +115,9 @@ pub struct Monitor {
     truth: Subscription<JointState>,
     tau_true: Subscription<JointState>,
     wrench_true: Vec<Subscription<WrenchStamped>>,
+    /// Only read to be recorded (`--record`): the command and `/clock`.
+    effort: Option<Subscription<Float64MultiArray>>,
+    clock: Option<Subscription<Clock>>,
     pub joint_names: Vec<String>,
     pub arm_names: Vec<String>,
     pub arm_axes: Vec<Axes>,
@@ -124,15 +133,30 @@ pub struct Until {
     pub live_every: Option<Duration>,
 }
 
+/// The subscriptions of a recording monitor: best-effort as [`qos::SUBSCRIPTION`] (a slow
+/// monitor must not hold the pair's reliable writers back), with a deeper history so that a
+/// burst waiting for the monitor's turn is not cut to the last 10.
+const RECORD_SUBSCRIPTION: QosProfile = QosProfile::subscription_default()
+    .reliability(Reliability::BestEffort)
+    .durability(Durability::Volatile)
+    .history(History::KeepLast { depth: 1000 });
+
 impl Monitor {
+    /// The monitor's subscriptions; with `record`, also to `/joint_effort` and `/clock` (which
+    /// only a recording needs).
     pub fn new(
         node: &mut RosNode,
         joint_names: Vec<String>,
         arm_names: Vec<String>,
         arm_axes: Vec<Axes>,
+        record: bool,
     ) -> Result<Monitor, String> {
         let e = |e: ros2_infra::node::RosError| e.to_string();
-        let q = qos::SUBSCRIPTION;
+        let q = if record {
+            RECORD_SUBSCRIPTION
+        } else {
+            qos::SUBSCRIPTION
+        };
         let mut wrench_est = Vec::new();
         let mut wrench_true = Vec::new();
         for a in &arm_names {
@@ -163,17 +187,31 @@ impl Monitor {
                 .create_subscription("/sim/true_joint_states", q.clone())
                 .map_err(e)?,
             tau_true: node
-                .create_subscription("/sim/external_torque", q)
+                .create_subscription("/sim/external_torque", q.clone())
                 .map_err(e)?,
             wrench_true,
+            effort: record
+                .then(|| node.create_subscription("/joint_effort", q.clone()))
+                .transpose()
+                .map_err(e)?,
+            clock: record
+                .then(|| node.create_subscription("/clock", q))
+                .transpose()
+                .map_err(e)?,
             joint_names,
             arm_names,
             arm_axes,
         })
     }
 
-    /// Collect samples until `until`; each sample once all its topics have arrived.
-    pub async fn collect(&self, until: &Until, meta: RunMeta) -> Run {
+    /// Collect samples until `until`; each sample once all its topics have arrived. Every
+    /// message received goes to `rec` too (a monitor made with `record`).
+    pub async fn collect(
+        &self,
+        until: &Until,
+        meta: RunMeta,
+        mut rec: Option<&mut Recording>,
+    ) -> Run {
         let arms = self.arm_names.len();
         let n = self.joint_names.len();
         let mut partial: BTreeMap<i64, Partial> = BTreeMap::new();
@@ -197,6 +235,25 @@ impl Monitor {
             .iter()
             .map(|s| Box::pin(s.async_stream()))
             .collect();
+        // Streams of the subscriptions a monitor that does not record lacks never yield.
+        let eff = match &self.effort {
+            Some(s) => futures::future::Either::Left(s.async_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        };
+        let mut eff = std::pin::pin!(eff);
+        let clk = match &self.clock {
+            Some(s) => futures::future::Either::Left(s.async_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        };
+        let mut clk = std::pin::pin!(clk);
+        // Record a message on a channel of `rec` (if recording), before the record takes it.
+        macro_rules! record {
+            ($m:expr, $($ch:tt)+) => {
+                if let Some(r) = rec.as_deref_mut() {
+                    put(&mut r.rec, &mut r.error, &mut r.$($ch)+, &$m);
+                }
+            };
+        }
         let deadline = tokio::time::sleep(until.wall_timeout);
         let mut deadline = std::pin::pin!(deadline);
         let mut tick = tokio::time::interval(Duration::from_millis(50));
@@ -208,14 +265,16 @@ impl Monitor {
             let arrived: Option<i64> = tokio::select! {
                 _ = &mut deadline => break,
                 _ = tick.tick() => None,
-                Some(Ok((m, _))) = des.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).desired = Some(m); Some(k) }
-                Some(Ok((m, _))) = est.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).estimated = Some(m); Some(k) }
-                Some(Ok((m, _))) = tau_e.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_est = Some(m.effort); Some(k) }
-                Some(Ok((m, _))) = meas.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).measured = Some(m.position); Some(k) }
-                Some(Ok((m, _))) = tru.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).truth = Some(m); Some(k) }
-                Some(Ok((m, _))) = tau_t.next() => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_true = Some(m.effort); Some(k) }
-                Some((i, m)) = next_wrench(&mut w_est) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_est[i] = Some(wrench_of(&m)); Some(k) }
-                Some((i, m)) = next_wrench(&mut w_true) => { let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(wrench_of(&m)); Some(k) }
+                Some(Ok((m, _))) = des.next() => { record!(m, desired); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).desired = Some(m); Some(k) }
+                Some(Ok((m, _))) = est.next() => { record!(m, estimated); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).estimated = Some(m); Some(k) }
+                Some(Ok((m, _))) = tau_e.next() => { record!(m, tau_est); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_est = Some(m.effort); Some(k) }
+                Some(Ok((m, _))) = meas.next() => { record!(m, joint_states); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).measured = Some(m.position); Some(k) }
+                Some(Ok((m, _))) = tru.next() => { record!(m, truth); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).truth = Some(m); Some(k) }
+                Some(Ok((m, _))) = tau_t.next() => { record!(m, tau_true); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_true = Some(m.effort); Some(k) }
+                Some((i, m)) = next_wrench(&mut w_est) => { record!(m, wrench_est[i]); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_est[i] = Some(wrench_of(&m)); Some(k) }
+                Some((i, m)) = next_wrench(&mut w_true) => { record!(m, wrench_true[i]); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(wrench_of(&m)); Some(k) }
+                Some(Ok((m, _))) = eff.next() => { record!(m, effort); continue }
+                Some(Ok((m, _))) = clk.next() => { record!(m, clock); continue }
             };
             // The simulator started again at t = 0 (~/reset, loop_period, a new process): so
             // does the record, without what is left of the old run. Told by the stamps of what
@@ -284,6 +343,120 @@ impl Monitor {
     }
 }
 
+/// A recording of the pair's topics (`--record FILE.mcap`): every message the monitor
+/// receives, as rosbag2 writes MCAP ([`smcspo_mcap`]), log time = when it arrived (system
+/// time), publish time = its stamp.
+pub struct Recording {
+    rec: FileRecorder,
+    path: PathBuf,
+    joint_states: Channel<JointState>,
+    effort: Channel<Float64MultiArray>,
+    desired: Channel<JointState>,
+    estimated: Channel<JointState>,
+    tau_est: Channel<JointState>,
+    wrench_est: Vec<Channel<WrenchStamped>>,
+    clock: Channel<Clock>,
+    truth: Channel<JointState>,
+    tau_true: Channel<JointState>,
+    wrench_true: Vec<Channel<WrenchStamped>>,
+    /// The first write that failed: the recording stops there, the monitor goes on.
+    error: Option<String>,
+}
+
+impl Recording {
+    /// Create `path` with a channel per topic the monitor subscribes to.
+    pub fn create(path: &Path, arm_names: &[String]) -> Result<Recording, String> {
+        let e = |e: smcspo_mcap::McapError| format!("--record: {e}");
+        let mut rec = FileRecorder::create(path).map_err(e)?;
+        let r = Offered::RELIABLE;
+        let mut wrench_est = Vec::new();
+        let mut wrench_true = Vec::new();
+        for a in arm_names {
+            wrench_est.push(
+                rec.channel(&format!("/{a}_arm/reaction_wrench"), &r)
+                    .map_err(e)?,
+            );
+            wrench_true.push(
+                rec.channel(&format!("/sim/{a}_arm/contact_wrench"), &r)
+                    .map_err(e)?,
+            );
+        }
+        Ok(Recording {
+            joint_states: rec.channel("/joint_states", &r).map_err(e)?,
+            effort: rec.channel("/joint_effort", &r).map_err(e)?,
+            desired: rec.channel("/desired_joint_states", &r).map_err(e)?,
+            estimated: rec
+                .channel("/smcspo_controller/estimated_joint_states", &r)
+                .map_err(e)?,
+            tau_est: rec.channel("/external_torque", &r).map_err(e)?,
+            wrench_est,
+            clock: rec.channel("/clock", &Offered::CLOCK).map_err(e)?,
+            truth: rec.channel("/sim/true_joint_states", &r).map_err(e)?,
+            tau_true: rec.channel("/sim/external_torque", &r).map_err(e)?,
+            wrench_true,
+            rec,
+            path: path.to_path_buf(),
+            error: None,
+        })
+    }
+
+    /// Messages recorded per topic.
+    pub fn counts(&self) -> Vec<(String, u64)> {
+        let mut out: Vec<(String, u64)> = Vec::new();
+        let mut add = |t: &str, c: u64| out.push((t.to_string(), c));
+        for c in [
+            &self.joint_states,
+            &self.desired,
+            &self.estimated,
+            &self.tau_est,
+            &self.truth,
+            &self.tau_true,
+        ] {
+            add(c.topic(), c.count());
+        }
+        add(self.effort.topic(), self.effort.count());
+        add(self.clock.topic(), self.clock.count());
+        for c in self.wrench_est.iter().chain(&self.wrench_true) {
+            add(c.topic(), c.count());
+        }
+        out
+    }
+
+    /// Write the file's summary and close it; the messages recorded per topic, or the error
+    /// that stopped the recording.
+    pub fn finish(self) -> Result<Vec<(String, u64)>, String> {
+        let counts = self.counts();
+        let written = self.rec.finish().map_err(|e| format!("--record: {e}"));
+        match (self.error, written) {
+            (Some(e), _) => Err(format!(
+                "--record: {} is incomplete: {e}",
+                self.path.display()
+            )),
+            (None, Err(e)) => Err(e),
+            (None, Ok(_)) => Ok(counts),
+        }
+    }
+}
+
+/// Record `m` on `ch`, received now (the fields of a [`Recording`], borrowed apart).
+fn put<M: Recordable>(
+    rec: &mut FileRecorder,
+    error: &mut Option<String>,
+    ch: &mut Channel<M>,
+    m: &M,
+) {
+    if error.is_some() {
+        return;
+    }
+    let now = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    if let Err(e) = rec.write(ch, m, now) {
+        log::error!("--record: {e}; the recording stops here (the monitor goes on)");
+        *error = Some(e.to_string());
+    }
+}
+
 async fn next_wrench<S>(streams: &mut [std::pin::Pin<Box<S>>]) -> Option<(usize, WrenchStamped)>
 where
     S: futures::Stream<
@@ -315,14 +488,38 @@ pub fn live_line(s: &Sample, arms: &[String]) -> String {
     line
 }
 
-/// `smcspo_monitor [--duration S] [--runs N] [--noise on|off] [--quiet] [--out DIR]
-/// [--scenario NAME] (the simulator's preset, default IV)
-/// [--ros-args ...]`: watch
+/// `smcspo_monitor --help`.
+pub const HELP: &str = "\
+smcspo_monitor: watch the controller and the simulator over DDS, rebuild the offline record
+from their topics, print a live line every 0.5 s and the metrics of each run as one JSON line.
+
+Usage: smcspo_monitor [OPTIONS] [--ros-args ...]
+
+Options:
+  --duration S       a run ends at this simulated time, s (default 10)
+  --runs N           runs to measure one after the other, each from the simulator's t = 0
+                     (it starts again after ~/reset or with loop_period); 0: until SIGINT
+                     (default 1)
+  --noise on|off     the simulator's noise setting, recorded in the metrics (default: the
+                     preset's)
+  --quiet            no live line
+  --out DIR          write the run's report there (run.csv, run.mcap, metrics.json, plots;
+                     with --runs 1)
+  --scenario NAME    the simulator's preset or a YAML path (default IV)
+  --record FILE      record every topic of the pair as it arrives into FILE, an MCAP file as
+                     rosbag2 writes (ros2msg schemas, CDR; log time = receive time, publish
+                     time = header stamp), from start until the last run or SIGINT; opens in
+                     Foxglove, PlotJuggler, `ros2 bag`; see docs/recording.md
+  -h, --help         this text
+";
+
+/// `smcspo_monitor [OPTIONS] [--ros-args ...]` ([`HELP`]): watch
 /// the pair, print a live line every 0.5 s, and at the end the metrics as one JSON line (the
 /// offline tool's). `--runs N` records N runs one after the other (0: until SIGINT), each from
 /// the simulator's t = 0 (it starts again after ~/reset or with `loop_period`) to `--duration`,
 /// and prints one line of metrics per run (`{"error": ...}` for a run without samples).
 /// `--noise` only records the simulator's setting in the metrics (default: the preset's).
+/// `--record FILE` records every message received into an MCAP file ([`Recording`]).
 pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let mut duration = 10.0;
     let mut runs: u64 = 1;
@@ -330,6 +527,7 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let mut quiet = false;
     let mut out: Option<std::path::PathBuf> = None;
     let mut scenario_name = String::from("IV");
+    let mut record: Option<PathBuf> = None;
     let mut it = args.program_args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -361,9 +559,20 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
                     .clone()
             }
             "--out" => out = Some(it.next().ok_or("--out: expected a directory")?.into()),
+            "--record" => {
+                record = Some(
+                    it.next()
+                        .ok_or("--record: expected a file (FILE.mcap)")?
+                        .into(),
+                )
+            }
+            "-h" | "--help" => {
+                print!("{HELP}");
+                return Ok(());
+            }
             other => {
                 return Err(format!(
-                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR, --scenario NAME)"
+                    "unknown argument '{other}' (expected --duration S, --runs N, --noise on|off, --quiet, --out DIR, --scenario NAME, --record FILE; --help)"
                 ))
             }
         }
@@ -388,8 +597,19 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
         None,
     )
     .map_err(|e| e.to_string())?;
-    let arms = model.chains.iter().map(|c| c.name.clone()).collect();
-    let mon = Monitor::new(&mut node, model.joint_names(), arms, axes)?;
+    let arms: Vec<String> = model.chains.iter().map(|c| c.name.clone()).collect();
+    // Created before the subscriptions: a file that cannot be written stops us at once.
+    let mut recording = record
+        .as_deref()
+        .map(|p| Recording::create(p, &arms))
+        .transpose()?;
+    let mon = Monitor::new(
+        &mut node,
+        model.joint_names(),
+        arms,
+        axes,
+        recording.is_some(),
+    )?;
     node.start_spinner().map_err(|e| e.to_string())?;
     let until = Until {
         sim_time_s: duration,
@@ -408,7 +628,7 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     while runs == 0 || i < runs {
         i += 1;
         let run = tokio::select! {
-            r = mon.collect(&until, RunMeta::new("dds", "spo", "model", noise)) => r,
+            r = mon.collect(&until, RunMeta::new("dds", "spo", "model", noise), recording.as_mut()) => r,
             _ = &mut shutdown => break,
         };
         let metrics = if run.samples.len() < 2 {
@@ -420,9 +640,13 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
             smcspo_core::metrics::compute_metrics(&run).map_err(|e| e.to_string())
         };
         let written = match (&metrics, &out) {
-            (Ok(_), Some(dir)) => smcspo_offline::report::write_run_report(&run, dir)
-                .map(|_| ())
-                .map_err(|e| e.to_string()),
+            (Ok(_), Some(dir)) => smcspo_offline::report::write_run_report_with(
+                &run,
+                dir,
+                Some(&smcspo_offline::report::McapFrames::of_model(&model)),
+            )
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
             _ => Ok(()),
         };
         match metrics.and_then(|m| written.map(|()| m)) {
@@ -433,5 +657,16 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     }
     drop(mon);
     node.shutdown();
+    if let (Some(r), Some(path)) = (recording, &record) {
+        let counts = r.finish()?;
+        let total: u64 = counts.iter().map(|(_, c)| c).sum();
+        let per_topic: serde_json::Map<String, serde_json::Value> =
+            counts.into_iter().map(|(t, c)| (t, c.into())).collect();
+        eprintln!(
+            "smcspo_monitor: recorded {total} messages to {}: {}",
+            path.display(),
+            serde_json::Value::Object(per_topic)
+        );
+    }
     result
 }
