@@ -142,9 +142,19 @@ const RECORD_SUBSCRIPTION: QosProfile = QosProfile::subscription_default()
     .history(History::KeepLast { depth: 1000 });
 
 impl Monitor {
-    /// The monitor's subscriptions; with `record`, also to `/joint_effort` and `/clock` (which
-    /// only a recording needs).
+    /// The monitor's subscriptions.
     pub fn new(
+        node: &mut RosNode,
+        joint_names: Vec<String>,
+        arm_names: Vec<String>,
+        arm_axes: Vec<Axes>,
+    ) -> Result<Monitor, String> {
+        Monitor::with_recording(node, joint_names, arm_names, arm_axes, false)
+    }
+
+    /// [`Monitor::new`]; with `record`, also subscribed to `/joint_effort` and `/clock` (which
+    /// only a recording needs), with a deeper history.
+    pub fn with_recording(
         node: &mut RosNode,
         joint_names: Vec<String>,
         arm_names: Vec<String>,
@@ -204,9 +214,14 @@ impl Monitor {
         })
     }
 
-    /// Collect samples until `until`; each sample once all its topics have arrived. Every
-    /// message received goes to `rec` too (a monitor made with `record`).
-    pub async fn collect(
+    /// Collect samples until `until`; each sample once all its topics have arrived.
+    pub async fn collect(&self, until: &Until, meta: RunMeta) -> Run {
+        self.collect_recording(until, meta, None).await
+    }
+
+    /// [`Monitor::collect`], every message received going to `rec` too (a monitor made
+    /// [`Monitor::with_recording`]).
+    pub async fn collect_recording(
         &self,
         until: &Until,
         meta: RunMeta,
@@ -603,7 +618,7 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
         .as_deref()
         .map(|p| Recording::create(p, &arms))
         .transpose()?;
-    let mon = Monitor::new(
+    let mon = Monitor::with_recording(
         &mut node,
         model.joint_names(),
         arms,
@@ -628,7 +643,7 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     while runs == 0 || i < runs {
         i += 1;
         let run = tokio::select! {
-            r = mon.collect(&until, RunMeta::new("dds", "spo", "model", noise), recording.as_mut()) => r,
+            r = mon.collect_recording(&until, RunMeta::new("dds", "spo", "model", noise), recording.as_mut()) => r,
             _ = &mut shutdown => break,
         };
         let metrics = if run.samples.len() < 2 {
