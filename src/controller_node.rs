@@ -438,14 +438,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                             continue;
                         }
                     };
-                    match sup.controller_mut().set_trajectory(&trajectory(&msg)) {
-                        Ok(t) => log::info!(
-                            "joint_trajectory accepted: {} points for [{}], from t = {t} s",
-                            msg.points.len(),
-                            msg.joint_names.join(", ")
-                        ),
-                        Err(e) => warn_rate_limited!(traj_limiter, e.kind(), "joint_trajectory refused ({e}): the motion in progress goes on"),
-                    }
+                    let outcome = sup.controller_mut().set_trajectory(&trajectory(&msg));
+                    node_common::report_trajectory(&mut traj_limiter, &msg, outcome.map_err(|e| (e.kind(), e.to_string())));
                 }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {

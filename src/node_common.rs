@@ -186,3 +186,24 @@ pub fn apply_locked(
     }
     Ok(())
 }
+
+/// Log what became of a `~/joint_trajectory` message: accepted from the takeover time, or
+/// refused with the reason, each kind of refusal rate-limited on its own (`kind`).
+pub fn report_trajectory(
+    limiter: &mut ros2_infra::logging::RateLimited,
+    msg: &ros2_infra::msgs::JointTrajectory,
+    outcome: Result<f64, (&'static str, String)>,
+) {
+    match outcome {
+        Ok(t) => log::info!(
+            "joint_trajectory accepted: {} points for [{}], from t = {t} s",
+            msg.points.len(),
+            msg.joint_names.join(", ")
+        ),
+        Err((kind, e)) => ros2_infra::warn_rate_limited!(
+            limiter,
+            kind,
+            "joint_trajectory refused ({e}): the motion in progress goes on"
+        ),
+    }
+}

@@ -581,6 +581,7 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
     let mut limiter = RateLimited::new(Duration::from_secs(2));
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let fqn = node.names().fully_qualified_node_name();
+    let mut traj_limiter = RateLimited::new(Duration::from_secs(2));
     let mut health = smcspo_core::supervise::health::SimHealth::default();
     let mut diag_ticker = tokio::time::interval(Duration::from_secs(1));
     diag_ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
@@ -687,14 +688,11 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
                             continue;
                         }
                     };
-                    match sim.set_trajectory(&trajectory(&m)) {
-                        Ok(t) => log::info!(
-                            "~/joint_trajectory accepted: {} points for [{}], from t = {t:.3} s",
-                            m.points.len(),
-                            m.joint_names.join(", ")
-                        ),
-                        Err(e) => warn_rate_limited!(limiter, "trajectory", "~/joint_trajectory refused ({e}): the motion in progress goes on"),
-                    }
+                    let outcome = sim.set_trajectory(&trajectory(&m)).map_err(|e| match &e {
+                        smcspo_core::supervise::SimLoopError::Trajectory(t) => (t.kind(), e.to_string()),
+                        _ => ("trajectory", e.to_string()),
+                    });
+                    node_common::report_trajectory(&mut traj_limiter, &m, outcome);
                 }
                 Some(w) = wrenches.next() => {
                     let Ok((w, _)) = w else { continue };

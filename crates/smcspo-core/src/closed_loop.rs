@@ -146,16 +146,22 @@ impl SimSink for Measurement {
     }
 }
 
+/// A run's control period in whole physics steps, that period (s) and the run's cycles.
+fn schedule(setup: &Setup, opts: &LoopOptions, world: &World) -> (u64, f64, usize) {
+    let duration = opts.duration_s.unwrap_or(setup.scenario.duration_s);
+    let wanted = opts.control_period_s.unwrap_or(1e-3);
+    let steps = ((wanted / world.dt()).round() as u64).max(1);
+    let period = world.dt() * steps as f64;
+    (steps, period, (duration / period).round() as usize)
+}
+
 /// Run the scenario and record every control cycle.
 pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     if opts.mode.unwrap_or(setup.control.mode) == Mode::Observe {
         return run_observed(setup, opts);
     }
     let (world, ctl) = build(setup, opts)?;
-    let duration = opts.duration_s.unwrap_or(setup.scenario.duration_s);
-    let period = opts.control_period_s.unwrap_or(1e-3);
-    let steps_per_publish = ((period / world.dt()).round() as u64).max(1);
-    let cycles = (duration / (world.dt() * steps_per_publish as f64)).round() as usize;
+    let (steps_per_publish, _, cycles) = schedule(setup, opts, &world);
     let axes = arm_axes(&world);
     let n = world.positions().len();
     let mut sim = SimLoop::new(
@@ -226,11 +232,7 @@ fn run_observed(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
     let pc = plant_controller(setup, &opts)?;
     let kind = pc.kind();
     let bandwidth = pc.params().bandwidth_hz;
-    let duration = opts.duration_s.unwrap_or(setup.scenario.duration_s);
-    let period = opts.control_period_s.unwrap_or(1e-3);
-    let steps_per_publish = ((period / world.dt()).round() as u64).max(1);
-    let period = world.dt() * steps_per_publish as f64;
-    let cycles = (duration / period).round() as usize;
+    let (steps_per_publish, period, cycles) = schedule(setup, &opts, &world);
     let axes = arm_axes(&world);
     let n = world.positions().len();
     let mut sim = SimLoop::new(
