@@ -80,7 +80,8 @@ pub async fn load_model(
         .map_err(|e| format!("parameter 'arms': {e}"))?;
     let spec: Vec<(&str, &str)> = arms.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     if !src.file.is_empty() {
-        return model::load_file(std::path::Path::new(&src.file), &spec, model::GRAVITY)
+        // A package file missing from every place it is looked for names them all.
+        return smcspo_core::scenario::load_model(std::path::Path::new(&src.file), &spec)
             .map_err(|e| format!("parameter 'robot_description_file': {e}"));
     }
     log::info!("robot_description_file is empty: waiting for /robot_description");
