@@ -245,7 +245,10 @@ fn run(cmd: Command) -> Result<(), String> {
                     }
                 ))
             });
-            let rep = report::write_run_report(&run, &dir).map_err(|e| e.to_string())?;
+            // The frames of run.mcap from the run's own model (also for --urdf robots).
+            let frames = report::McapFrames::of_model(&setup.model);
+            let rep = report::write_run_report_with(&run, &dir, Some(&frames))
+                .map_err(|e| e.to_string())?;
             if !json {
                 eprintln!("wrote {}", rep.csv.display());
                 for p in &rep.plots {
