@@ -333,10 +333,13 @@ impl Monitor {
                     done |= t >= until.sim_time_s && samples[0].t < until.sim_time_s;
                 }
             }
-            // Old fragments (a lost message) must not pile up.
-            if let Some(last) = samples.last() {
-                let cutoff = ((last.t - 2.0) * 1e9) as i64;
-                partial.retain(|k, _| *k > cutoff);
+            // Old fragments (a lost message) must not pile up, also while no sample has
+            // completed yet (a topic not matched): the map, scanned per message, stays ~2 s.
+            if let Some(newest) = newest {
+                let cutoff = newest - 2_000_000_000;
+                if partial.first_key_value().is_some_and(|(k, _)| *k <= cutoff) {
+                    partial.retain(|k, _| *k > cutoff);
+                }
             }
             if let (Some(every), Some(s)) = (until.live_every, samples.last()) {
                 if last_live.elapsed() >= every {
@@ -344,7 +347,9 @@ impl Monitor {
                     println!("{}", live_line(s, &self.arm_names));
                 }
             }
-            if done || (arrived.is_none() && started.elapsed() > until.wall_timeout) {
+            // Checked on every message too: a saturated loop never yields to the runtime, so
+            // neither the deadline's timer nor the tick would ever fire.
+            if done || started.elapsed() > until.wall_timeout {
                 break;
             }
         }
