@@ -264,7 +264,7 @@ impl ControllerHealth {
             }
             statuses.push(st);
         }
-        self.compute = Histogram::default();
+        self.compute.clear();
         self.cycles = 0;
         self.saturated = 0;
         self.gaps = 0;

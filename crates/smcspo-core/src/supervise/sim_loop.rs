@@ -144,6 +144,13 @@ impl Histogram {
         self.n
     }
 
+    /// Empty again, keeping its storage.
+    pub fn clear(&mut self) {
+        self.bins.fill(0);
+        self.max_us = 0.0;
+        self.n = 0;
+    }
+
     pub fn max_us(&self) -> f64 {
         self.max_us
     }
