@@ -18,7 +18,7 @@ fn wrench(i: u32) -> WrenchStamped {
     WrenchStamped {
         header: Header {
             stamp: time_from_parts(1, i * 1_000_000),
-            frame_id: "left_ee".into(),
+            frame_id: "tool0".into(),
         },
         wrench: Wrench::default(),
     }
@@ -34,7 +34,7 @@ fn recording() -> Vec<u8> {
         .channel::<JointState>("/sim/true_joint_states", &Offered::RELIABLE)
         .unwrap();
     let mut w = rec
-        .channel::<WrenchStamped>("/left_arm/reaction_wrench", &Offered::RELIABLE)
+        .channel::<WrenchStamped>("/arm/reaction_wrench", &Offered::RELIABLE)
         .unwrap();
     let mut clock = rec.channel::<Clock>("/clock", &Offered::CLOCK).unwrap();
     for i in 0..5u32 {
@@ -95,9 +95,9 @@ fn schemas_channels_counts_and_stamps_read_back() {
     assert_eq!(
         by_topic.keys().copied().collect::<Vec<_>>(),
         [
+            "/arm/reaction_wrench",
             "/clock",
             "/joint_states",
-            "/left_arm/reaction_wrench",
             "/sim/true_joint_states"
         ]
     );
@@ -123,7 +123,7 @@ fn schemas_channels_counts_and_stamps_read_back() {
             "/sim/true_joint_states" => {
                 assert_eq!(decode_cdr::<JointState>(&m.data).unwrap(), joint_state(9))
             }
-            "/left_arm/reaction_wrench" => {
+            "/arm/reaction_wrench" => {
                 assert_eq!(decode_cdr::<WrenchStamped>(&m.data).unwrap(), wrench(i))
             }
             "/clock" => assert_eq!(
