@@ -71,7 +71,9 @@ def test_the_monitors_recording_decodes_and_loses_nothing(start_nodes, spawn_rus
     for topic, ty in TOPICS.items():
         peer.node.create_subscription(ty, topic, wire[topic].append, qos, raw=True)
     path = tmp_path / "pair.mcap"
-    mon = spawn_rust("smcspo_monitor", "--duration", "3.0", "--runs", "1", "--noise", "off",
+    # 5 s of sim time: rclpy may match the nodes over a second late on a loaded machine (CI:
+    # its first joint_states at 1.08 s), and the span both saw must still exceed 2 s.
+    mon = spawn_rust("smcspo_monitor", "--duration", "5.0", "--runs", "1", "--noise", "off",
                      "--quiet", "--record", str(path))
     peer.spin_for(0.5)
     start_nodes(sim_args=("--ros-args", "-p", "noise:=false", "-p", f"rate_hz:={RATE_HZ}"))
