@@ -11,7 +11,7 @@ use ros2_infra::msgs::{
     time_to_secs_f64, Clock, Float64MultiArray, JointState, Time, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
-use ros2_infra::qos;
+
 use smcspo_core::closed_loop::force_acts;
 use smcspo_core::model::{LinkFrame, Wrench};
 use smcspo_core::record::{Axes, Run, RunMeta, Sample};
@@ -133,10 +133,11 @@ pub struct Until {
     pub live_every: Option<Duration>,
 }
 
-/// The subscriptions of a recording monitor: best-effort as [`qos::SUBSCRIPTION`] (a slow
-/// monitor must not hold the pair's reliable writers back), with a deeper history so that a
-/// burst waiting for the monitor's turn is not cut to the last 10.
-const RECORD_SUBSCRIPTION: QosProfile = QosProfile::subscription_default()
+/// The monitor's subscriptions: best-effort as [`ros2_infra::qos::SUBSCRIPTION`] (a slow monitor must not
+/// hold the pair's reliable writers back), with a deeper history so that a burst waiting for
+/// the monitor's turn is not cut to the last 10 (a lockstep run outpaces real time threefold:
+/// with depth 10, 9 % of the samples were lost on a loaded 2-core machine).
+const MONITOR_SUBSCRIPTION: QosProfile = QosProfile::subscription_default()
     .reliability(Reliability::BestEffort)
     .durability(Durability::Volatile)
     .history(History::KeepLast { depth: 1000 });
@@ -162,11 +163,7 @@ impl Monitor {
         record: bool,
     ) -> Result<Monitor, String> {
         let e = |e: ros2_infra::node::RosError| e.to_string();
-        let q = if record {
-            RECORD_SUBSCRIPTION
-        } else {
-            qos::SUBSCRIPTION
-        };
+        let q = MONITOR_SUBSCRIPTION;
         let mut wrench_est = Vec::new();
         let mut wrench_true = Vec::new();
         for a in &arm_names {
