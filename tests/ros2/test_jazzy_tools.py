@@ -61,7 +61,9 @@ def test_diagnostics_from_both_nodes_and_their_levels(spawn_rust, peer):
     cond = dict((kv.key, kv.value) for kv in c[f"{CTL}: left_arm wrench"].values)
     assert float(cond["jacobian_condition"]) >= 1.0
     loop = s[f"{SIM}: loop"]
-    assert level(loop) in (0, 1) and "real-time factor" in loop.message, loop.message
+    # OK, or WARN when a loaded machine misses over 1 % of the cycles (its message says so).
+    loop_values = dict((kv.key, kv.value) for kv in loop.values)
+    assert level(loop) in (0, 1) and float(loop_values["real_time_factor"]) > 0.5, loop.message
     # The simulator stops: the controller's input goes stale, its diagnostics say so.
     sim.stop()
     n = len(diags)
