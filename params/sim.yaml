@@ -16,15 +16,19 @@ sim:
   # Locked joints (moving joints on no arm's path: fingers, a gripper below the tip, a head):
   # name -> position; the others are held at 0 clamped into their limits, <mimic> joints follow.
   locked_joints: {}
-  # tau_f = -viscous*qd - coulomb*tanh(qd/velocity_scale). Off: the paper's model has none, so
-  # any friction would show up in the estimate. Scalars apply to every joint; a list gives 3
-  # values per arm (applied to every arm of that size) or one per joint (model order). Keep
-  # (viscous + coulomb/velocity_scale)*dt well below the smallest joint inertia (4.6e-3 kg m^2 on
-  # the paper's arm) or the explicit integrators become unstable.
+  # tau_f = -viscous*qd - (coulomb + stribeck*exp(-(qd/stribeck_velocity)^2))*tanh(qd/velocity_scale)
+  # (crate smcspo_core::friction; the controller's `control.friction` is the same family). Off:
+  # the paper's model has none, so any friction shows up in the estimate. Scalars apply to every
+  # joint; a list gives one value per joint of an arm (applied to every arm of that size) or one
+  # per joint (model order). Keep (viscous + (coulomb+stribeck)/velocity_scale)*dt well below the
+  # smallest joint inertia (4.6e-3 kg m^2 on the paper's arm) or the explicit integrators become
+  # unstable.
   friction:
     viscous: 0.0        # N m s/rad
     coulomb: 0.0        # N m
+    stribeck: 0.0       # N m, breakaway torque above Coulomb
     velocity_scale: 0.1 # rad/s
+    stribeck_velocity: 0.1 # rad/s
   # Clamp commands at the URDF effort limits, as a real drive would.
   effort_saturation: true
   # Hunt-Crossley contact between spheres fixed to named links:

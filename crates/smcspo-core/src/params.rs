@@ -297,3 +297,41 @@ pub fn parse_name_values<'a>(
         })
         .collect()
 }
+
+/// A value for every joint: one scalar for all, or a list (one per joint of the model in model
+/// order, or one per joint of an arm applied to every arm).
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(untagged)]
+pub enum PerJoint {
+    Scalar(f64),
+    List(Vec<f64>),
+}
+
+impl PerJoint {
+    pub fn values(&self) -> &[f64] {
+        match self {
+            PerJoint::Scalar(x) => std::slice::from_ref(x),
+            PerJoint::List(v) => v,
+        }
+    }
+
+    /// Expand to one value per joint, given the joints per arm; `key` names errors.
+    pub fn expand(&self, key: &str, arm_nv: &[usize]) -> Result<Vec<f64>, ParamError> {
+        let total: usize = arm_nv.iter().sum();
+        match self {
+            PerJoint::Scalar(x) => Ok(vec![*x; total]),
+            PerJoint::List(v) if v.len() == total => Ok(v.clone()),
+            PerJoint::List(v) if arm_nv.iter().all(|&n| n == v.len()) => {
+                Ok(arm_nv.iter().flat_map(|_| v.iter().copied()).collect())
+            }
+            PerJoint::List(v) => Err(ParamError::new(
+                key,
+                format!(
+                    "expected a scalar, {total} values (all joints) or {} per arm, got {}",
+                    arm_nv.first().copied().unwrap_or(0),
+                    v.len()
+                ),
+            )),
+        }
+    }
+}

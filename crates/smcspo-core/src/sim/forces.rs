@@ -54,16 +54,6 @@ pub fn envelope(tau: f64, ramp: f64, duration: Option<f64>) -> f64 {
     up * down
 }
 
-/// Joint friction `τ_f = −b q̇ − c tanh(q̇ / v_s)`.
-#[inline]
-pub fn friction(viscous: f64, coulomb: f64, velocity_scale: f64, qd: f64) -> f64 {
-    let mut t = -viscous * qd;
-    if coulomb != 0.0 {
-        t -= coulomb * (qd / velocity_scale).tanh();
-    }
-    t
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,7 +24,7 @@ mod plant_control;
 mod world;
 
 pub use crate::params::Case;
-pub use forces::{envelope, friction, hunt_crossley};
+pub use forces::{envelope, hunt_crossley};
 pub use params::{
     Contact, ContactPair, ExternalForce, ForceFrame, Friction, Integrator, JointTorque, Noise,
     PerJoint, SimParams, Start,

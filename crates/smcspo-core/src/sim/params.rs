@@ -2,6 +2,8 @@
 //! `params/sim.yaml` (every default below is the YAML file's, and a test keeps them equal).
 
 use super::plant_control::PlantControlParams;
+pub use crate::friction::Friction;
+pub use crate::params::PerJoint;
 use crate::params::{
     check_finite, check_non_negative, check_positive, check_range, load_section, section_from_str,
     ParamError, Validate,
@@ -63,70 +65,6 @@ pub enum Integrator {
     /// Not symplectic here (the mass matrix depends on q), so energy errors accumulate: ~10 % of
     /// the peak kinetic energy over 5 s of free chaotic swinging at 1 kHz. For quick previews.
     SemiImplicit,
-}
-
-/// A value for every joint: one scalar for all, or a list (one per joint of the model in model
-/// order, or one per joint of an arm applied to every arm).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
-pub enum PerJoint {
-    Scalar(f64),
-    List(Vec<f64>),
-}
-
-impl PerJoint {
-    pub fn values(&self) -> &[f64] {
-        match self {
-            PerJoint::Scalar(x) => std::slice::from_ref(x),
-            PerJoint::List(v) => v,
-        }
-    }
-
-    /// Expand to one value per joint, given the joints per arm; `key` names errors.
-    pub fn expand(&self, key: &str, arm_nv: &[usize]) -> Result<Vec<f64>, ParamError> {
-        let total: usize = arm_nv.iter().sum();
-        match self {
-            PerJoint::Scalar(x) => Ok(vec![*x; total]),
-            PerJoint::List(v) if v.len() == total => Ok(v.clone()),
-            PerJoint::List(v) if arm_nv.iter().all(|&n| n == v.len()) => {
-                Ok(arm_nv.iter().flat_map(|_| v.iter().copied()).collect())
-            }
-            PerJoint::List(v) => Err(ParamError::new(
-                key,
-                format!(
-                    "expected a scalar, {total} values (all joints) or {} per arm, got {}",
-                    arm_nv.first().copied().unwrap_or(0),
-                    v.len()
-                ),
-            )),
-        }
-    }
-}
-
-/// Joint friction `τ_f = −b q̇ − c tanh(q̇ / v_s)`: viscous `b` and Coulomb `c`, the sign
-/// function smoothed over the velocity scale `v_s` so that the dynamics stay smooth for RK4.
-/// The smoothed Coulomb term acts like a viscous one of `c / v_s` near rest: keep
-/// `(b + c/v_s) dt / m_min ≲ 1` (m_min ≈ 4.6e-3 kg·m², the last joint's inertia) or the
-/// explicit integrators go unstable.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Friction {
-    /// N·m·s/rad.
-    pub viscous: PerJoint,
-    /// N·m.
-    pub coulomb: PerJoint,
-    /// rad/s.
-    pub velocity_scale: f64,
-}
-
-impl Default for Friction {
-    fn default() -> Self {
-        Friction {
-            viscous: PerJoint::Scalar(0.0),
-            coulomb: PerJoint::Scalar(0.0),
-            velocity_scale: 0.1,
-        }
-    }
 }
 
 /// Hunt–Crossley contact between pairs of spheres fixed to named links: with penetration
@@ -332,18 +270,7 @@ impl Validate for SimParams {
         for (name, x) in &self.locked_joints {
             check_finite(&format!("{p}.locked_joints.{name}"), *x)?;
         }
-        let f = &self.friction;
-        for (name, v) in [("viscous", &f.viscous), ("coulomb", &f.coulomb)] {
-            let vals = v.values();
-            for (i, x) in vals.iter().enumerate() {
-                let key = match v {
-                    PerJoint::Scalar(_) => format!("{p}.friction.{name}"),
-                    PerJoint::List(_) => format!("{p}.friction.{name}[{i}]"),
-                };
-                check_non_negative(&key, *x)?;
-            }
-        }
-        check_positive(&format!("{p}.friction.velocity_scale"), f.velocity_scale)?;
+        self.friction.validate_at(&format!("{p}.friction"))?;
         let c = &self.contact;
         for (i, pair) in c.pairs.iter().enumerate() {
             let k = format!("{p}.contact.pairs[{i}]");

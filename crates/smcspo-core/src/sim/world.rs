@@ -1,8 +1,9 @@
 //! [`World`]: both arms, their contact, the external force profiles, friction, saturation and
 //! sensor noise, advanced together by one [`World::step`] call (MuJoCo's `mj_step`).
 
-use super::forces::{envelope, friction, hunt_crossley};
+use super::forces::{envelope, hunt_crossley};
 use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
+use crate::friction::FrictionModel;
 use crate::model::spatial::{stack, Pose};
 use crate::model::{self, Attach, ChainData, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
@@ -190,9 +191,7 @@ struct Engine {
     profiles: Vec<Profile>,
     joint_profiles: Vec<JointProfile>,
     live: Vec<LiveWrench>,
-    viscous: Vec<f64>,
-    coulomb: Vec<f64>,
-    velocity_scale: f64,
+    friction: FrictionModel,
     arms: Vec<ArmForces>,
     tau: Vec<f64>,
     /// World-origin spatial force per body for [`model::aba_after_fk_bodies`].
@@ -376,8 +375,7 @@ impl Engine {
     fn accel(&mut self, t: f64, q: &[f64], v: &[f64], cmd: &[f64], out: &mut [f64]) {
         self.wrenches(t, q, v);
         for j in 0..q.len() {
-            self.tau[j] =
-                cmd[j] + friction(self.viscous[j], self.coulomb[j], self.velocity_scale, v[j]);
+            self.tau[j] = cmd[j] + self.friction.torque(j, v[j]);
         }
         if !self.joint_profiles.is_empty() {
             for (t, d) in self.tau.iter_mut().zip(&self.disturbance) {
@@ -491,9 +489,7 @@ impl World {
         }
         let joint_names = model.joint_names();
         let q0 = initial_positions(&model, &params.initial_positions)?;
-        let f = &params.friction;
-        let viscous = f.viscous.expand("sim.friction.viscous", &arm_nv)?;
-        let coulomb = f.coulomb.expand("sim.friction.coulomb", &arm_nv)?;
+        let friction = params.friction.resolve("sim.friction", &arm_nv)?;
         let point = |key: String, link: &str, offset: [f64; 3]| -> Result<LinkPoint, ParamError> {
             let (attach, pose) = model
                 .link_placement(link)
@@ -611,9 +607,7 @@ impl World {
             profiles,
             joint_profiles,
             live: Vec::new(),
-            viscous,
-            coulomb,
-            velocity_scale: f.velocity_scale,
+            friction,
             arms: arm_nv
                 .iter()
                 .map(|&n| ArmForces {
@@ -934,12 +928,7 @@ impl World {
         truth.time = t;
         truth.applied_effort.copy_from_slice(&self.cmd);
         for j in 0..self.q.len() {
-            truth.friction_torque[j] = friction(
-                eng.viscous[j],
-                eng.coulomb[j],
-                eng.velocity_scale,
-                self.v[j],
-            );
+            truth.friction_torque[j] = eng.friction.torque(j, self.v[j]);
         }
         for (i, chain) in eng.model.chains.iter().enumerate() {
             let r = eng.off[i]..eng.off[i + 1];
