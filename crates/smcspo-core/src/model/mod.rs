@@ -7,11 +7,13 @@
 //! `[angular; linear]`; the world frame is the URDF's root link; SI units.
 
 mod algorithms;
+mod payload;
 pub mod spatial;
 pub mod urdf;
 mod wrench;
 
 pub use algorithms::*;
+pub use payload::Payload;
 pub use urdf::{build, load_file, ArmSpec, INERTIA_RTOL};
 pub use wrench::{LinkFrame, WorldFrame, Wrench};
 
@@ -235,6 +237,8 @@ pub struct Model {
     pub(crate) world_branches: Vec<Branch>,
     /// Every link of the URDF.
     pub(crate) links: Vec<LinkInfo>,
+    /// Payloads merged into the bodies ([`Model::set_payloads`]).
+    pub(crate) payloads: Vec<payload::PlacedPayload>,
 }
 
 impl Model {
@@ -310,6 +314,7 @@ impl Model {
             c.update_branches(&self.locked);
         }
         place_branches(&mut self.world_branches, &self.locked);
+        self.merge_payloads();
     }
 
     /// The link named `name`: what carries it and its pose in the carrier's frame (the body's,

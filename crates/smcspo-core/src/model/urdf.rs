@@ -211,6 +211,7 @@ pub fn build(
         locked,
         world_branches,
         links: link_info,
+        payloads: Vec::new(),
     };
     model.update_locked();
     for chain in &model.chains {
@@ -558,6 +559,53 @@ fn checked_origin(o: &urdf_rs::Pose) -> Result<Pose, String> {
     Ok(Pose::from_xyz_rpy(o.xyz.0, o.rpy.0))
 }
 
+/// A rigid body's mass and rotational inertia about its centre of mass must be physical: mass
+/// positive and below [`MAX_MASS_KG`], the tensor positive semi-definite (within
+/// [`INERTIA_RTOL`]; a point mass has zero moments), its principal moments satisfying the
+/// triangle inequality `I₁ + I₂ ≥ I₃` and below [`MAX_INERTIA_KG_M2`]. `mass_name` and
+/// `inertia_name` name the quantities in the message (`<mass>`, `<inertia>`; `mass`...).
+pub fn check_inertia(
+    m: f64,
+    tensor: &Matrix3<f64>,
+    mass_name: &str,
+    inertia_name: &str,
+) -> Result<(), String> {
+    if !m.is_finite() || !tensor.iter().all(|x| x.is_finite()) {
+        return Err(format!("{mass_name} and {inertia_name} must be finite"));
+    }
+    if m <= 0.0 {
+        return Err(format!("{mass_name} {m} must be positive"));
+    }
+    if m > MAX_MASS_KG {
+        return Err(format!("{mass_name} {m:e} is beyond {MAX_MASS_KG:e} kg"));
+    }
+    if (tensor - tensor.transpose()).norm() > INERTIA_RTOL * tensor.norm() {
+        return Err(format!("{inertia_name} is not symmetric"));
+    }
+    let mut eig = SymmetricEigen::new(*tensor).eigenvalues;
+    eig.as_mut_slice().sort_by(f64::total_cmp);
+    let (min, max) = (eig[0], eig[2]);
+    let tol = INERTIA_RTOL * max.abs();
+    if min < -tol {
+        return Err(format!(
+            "{inertia_name} is not positive semi-definite (principal moment {min:e} kg m^2)"
+        ));
+    }
+    if eig[0] + eig[1] < max - tol {
+        return Err(format!(
+            "{inertia_name} principal moments {:e}, {:e}, {:e} kg m^2 violate the triangle \
+             inequality (the two smaller must add up to at least the largest)",
+            eig[0], eig[1], eig[2]
+        ));
+    }
+    if max > MAX_INERTIA_KG_M2 {
+        return Err(format!(
+            "{inertia_name} principal moment {max:e} kg m^2 is beyond {MAX_INERTIA_KG_M2:e}"
+        ));
+    }
+    Ok(())
+}
+
 /// A link's inertia in its own frame. A link with zero mass and zero inertia is a frame (no
 /// body); otherwise the mass must be positive and the rotational inertia about the centre of
 /// mass physical: positive semi-definite (a point mass has zero moments) and its principal
@@ -583,41 +631,13 @@ fn link_inertia(file: &str, link: &urdf_rs::Link) -> Result<Inertia, ModelError>
     {
         return Err(err("mass, inertia and origin must be finite".into()));
     }
-    if m < 0.0 {
-        return Err(err(format!("<mass value=\"{m}\"> must be positive")));
-    }
-    if m > MAX_MASS_KG {
-        return Err(err(format!(
-            "<mass value=\"{m:e}\"> is beyond {MAX_MASS_KG:e} kg"
-        )));
-    }
     if m == 0.0 {
         if tensor.norm() != 0.0 {
             return Err(err("zero <mass> with a non-zero <inertia>".into()));
         }
         return Ok(Inertia::ZERO);
     }
-    let mut eig = SymmetricEigen::new(tensor).eigenvalues;
-    eig.as_mut_slice().sort_by(f64::total_cmp);
-    let (min, max) = (eig[0], eig[2]);
-    let tol = INERTIA_RTOL * max.abs();
-    if min < -tol {
-        return Err(err(format!(
-            "<inertia> is not positive semi-definite (principal moment {min:e} kg m^2)"
-        )));
-    }
-    if eig[0] + eig[1] < max - tol {
-        return Err(err(format!(
-            "<inertia> principal moments {:e}, {:e}, {:e} kg m^2 violate the triangle inequality \
-             (the two smaller must add up to at least the largest)",
-            eig[0], eig[1], eig[2]
-        )));
-    }
-    if max > MAX_INERTIA_KG_M2 {
-        return Err(err(format!(
-            "<inertia> principal moment {max:e} kg m^2 is beyond {MAX_INERTIA_KG_M2:e}"
-        )));
-    }
+    check_inertia(m, &tensor, "<mass>", "<inertia>").map_err(err)?;
     let origin = checked_origin(&i.origin).map_err(&err)?;
     let body = Inertia {
         mass: m,
