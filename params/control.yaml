@@ -30,3 +30,23 @@ control:
   # through), the command ramps from the one the plant last had (the held safe command or the
   # last control command) to the control law's over this long (s); 0 switches at once.
   resume_ramp_s: 0.05
+  # The plant's joint friction as the controller knows it (the simulator's family:
+  # tau_f = -viscous*qd - (coulomb + stribeck*exp(-(qd/stribeck_velocity)^2))*tanh(qd/velocity_scale)),
+  # compensated in the decoupling and so kept out of the estimate; `smcspo identify` fits it.
+  # Scalars apply to every joint; a list gives one value per joint of an arm or per joint.
+  friction:
+    viscous: 0.0        # N m s/rad
+    coulomb: 0.0        # N m
+    stribeck: 0.0       # N m
+    velocity_scale: 0.1 # rad/s
+    stribeck_velocity: 0.1 # rad/s
+  # Bodies the URDF lacks (a tool, a grasped object), merged into the model, e.g.
+  #   - {link: left_ee, mass: 0.1, com: [0, 0, 0], inertia: [ixx, ixy, ixz, iyy, iyz, izz]}
+  # (centre of mass and inertia about it in the link's frame; `smcspo identify` fits them).
+  payload: []
+  # A tare (~/tare: at rest, the mean estimate becomes the zero) needs every joint's mean
+  # estimated speed over the tare window below this (rad/s).
+  tare_max_speed: 0.02
+  # A tare averages the estimate over this long (s, an exponential average), so that the
+  # position noise is not frozen into the zero.
+  tare_window_s: 0.2

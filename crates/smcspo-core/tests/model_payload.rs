@@ -151,6 +151,7 @@ fn payload_refusals_name_the_entry_and_leave_the_model_unchanged() {
         let e = m
             .set_payloads(&[good.clone(), bad], "control.payload")
             .unwrap_err();
+        let e = e.to_string();
         assert!(e.starts_with(msg), "{e}\n  expected: {msg}");
         assert_eq!(dynamics(&m, &[0.1, 0.2], &[0.3, 0.4]), before);
     }

@@ -49,6 +49,9 @@ pub struct EstimatorInput<'a> {
     /// Torque applied over the interval that ends now (`dt` long): the previous command in
     /// control mode, the measured effort in observe mode.
     pub tau_applied: &'a [f64],
+    /// The joint friction the model knows, `τ̂_f(θ̂̇)` at this cycle's velocity (zero without
+    /// a friction model): it acts on the links besides τ.
+    pub friction: &'a [f64],
     /// The SPO's perturbation estimate ψ̂ per joint.
     pub psi: &'a [f64],
     /// The inertia that maps ψ̂ to torque: M(θ̂) in `model` decoupling, A in `paper`.
@@ -86,8 +89,9 @@ impl TorqueEstimator for SpoEstimator {
     }
 }
 
-/// Generalized momentum observer: `r = K_O (p − p(0) − ∫ (τ − h + Ṁ q̇ + r) dt)` with
-/// `p = M q̇`, using `ṗ = τ + Cᵀ q̇ − g + τ_ext` and `Cᵀ q̇ = Ṁ q̇ − C q̇`. Then
+/// Generalized momentum observer: `r = K_O (p − p(0) − ∫ (τ + τ̂_f − h + Ṁ q̇ + r) dt)` with
+/// `p = M q̇`, using `ṗ = τ + τ_f + Cᵀ q̇ − g + τ_ext` and `Cᵀ q̇ = Ṁ q̇ − C q̇` (τ̂_f the
+/// friction model's torque, zero without one). Then
 /// `ṙ = K_O (τ_ext − r)`: a first-order lag of bandwidth `K_O`. Fed the SPO's velocity
 /// estimate. Always uses the URDF model (it is model-based by construction). Over an
 /// interval the model terms are those of its start and τ the torque applied over it.
@@ -182,7 +186,7 @@ impl TorqueEstimator for MomentumObserver {
         let h = self.data.tau.clone_owned_into_stack();
         self.m_dot_times_v(input.chain, input.q, input.qd);
         for (i, hi) in h.iter().enumerate().take(n) {
-            self.rate[i] = -hi + self.m_dot_v[i] + self.r[i];
+            self.rate[i] = -hi + input.friction[i] + self.m_dot_v[i] + self.r[i];
         }
         out.copy_from_slice(&self.r.as_slice()[..n]);
     }

@@ -10,7 +10,8 @@ pub use crate::reference;
 pub mod spo;
 pub mod wrench;
 
-use crate::model::{self, ChainData, LinkFrame, Model, WorldFrame, Wrench};
+use crate::friction::{Friction, FrictionModel};
+use crate::model::{self, ChainData, LinkFrame, Model, Payload, WorldFrame, Wrench};
 use crate::params::{check_positive, check_range, ParamError, Validate};
 use crate::reference::{References, Trajectory, TrajectoryError};
 use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
@@ -128,6 +129,18 @@ pub struct ControlParams {
     /// found at on the first measurement. Trajectories received while running
     /// ([`Controller::set_trajectory`]) take over from either.
     pub reference: BTreeMap<String, JointReference>,
+    /// The plant's joint friction as the controller knows it (the simulator's family,
+    /// [`crate::friction`]): compensated in the decoupling and so kept out of the estimate.
+    pub friction: Friction,
+    /// Bodies fixed to the arms that the URDF lacks (a tool, a grasped object), merged into
+    /// the model: in M, h, g and J, and so kept out of the estimate.
+    pub payload: Vec<Payload>,
+    /// A tare ([`Controller::tare`]) needs every joint's mean estimated speed over the last
+    /// `tare_window_s` below this (rad/s).
+    pub tare_max_speed: f64,
+    /// A tare takes the mean estimate over this long (s): an exponential average of this time
+    /// constant, so that measurement noise is not frozen into the zero.
+    pub tare_window_s: f64,
 }
 
 impl Default for ControlParams {
@@ -156,6 +169,10 @@ impl Default for ControlParams {
             warmup_s: 0.1,
             resume_ramp_s: 0.05,
             reference: BTreeMap::new(),
+            friction: Friction::default(),
+            payload: Vec::new(),
+            tare_max_speed: 0.02,
+            tare_window_s: 0.2,
         }
     }
 }
@@ -207,6 +224,22 @@ impl Validate for ControlParams {
         for (name, r) in &self.reference {
             r.validate(&format!("{prefix}.reference.{name}"))?;
         }
+        self.friction.validate_at(&format!("{prefix}.friction"))?;
+        for (i, p) in self.payload.iter().enumerate() {
+            p.inertia_in_link(&format!("{prefix}.payload[{i}]"))?;
+        }
+        check_range(
+            &format!("{prefix}.tare_max_speed"),
+            self.tare_max_speed,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            &format!("{prefix}.tare_window_s"),
+            self.tare_window_s,
+            1e-3,
+            10.0,
+        )?;
         Ok(())
     }
 }
@@ -239,6 +272,19 @@ impl ControlParams {
     pub fn design_of(&self, joint: &str) -> &JointDesign {
         self.joint_design.get(joint).unwrap_or(&self.design)
     }
+}
+
+/// Why a tare was refused; the tare in use is kept.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TareError {
+    #[error("no joint_states received yet")]
+    NotStarted,
+    #[error("the estimate has not been valid for the tare window ({window_s} s) yet")]
+    NotSettled { window_s: f64 },
+    #[error(
+        "the arm is moving: joint '{joint}' at {speed:.4} rad/s on average (a tare needs at most {max} rad/s)"
+    )]
+    Moving { joint: String, speed: f64, max: f64 },
 }
 
 /// Why a measurement was refused; the controller's state is untouched.
@@ -381,12 +427,25 @@ pub struct Controller {
     t_valid_from: f64,
     max_substep: f64,
     faults: u64,
+    /// [`ControlParams::friction`] per joint, and its torque at this cycle's θ̂̇.
+    friction: FrictionModel,
+    tau_f: Vec<f64>,
+    /// The estimate at the last tare ([`Controller::tare`]), subtracted from every estimate.
+    tare: Vec<f64>,
+    /// Exponential averages over `tare_window_s` of the raw estimate and of θ̂̇, and since
+    /// when they have been averaging (from a restart of the observers).
+    mean_tau: Vec<f64>,
+    mean_qd: Vec<f64>,
+    mean_since: f64,
     out: ControlOutput,
 }
 
 impl Controller {
-    pub fn new(model: Model, params: ControlParams) -> Result<Controller, ParamError> {
+    pub fn new(mut model: Model, params: ControlParams) -> Result<Controller, ParamError> {
         params.validate(&model)?;
+        model.set_payloads(&params.payload, "control.payload")?;
+        let arm_nv: Vec<usize> = model.chains.iter().map(model::Chain::nv).collect();
+        let friction = params.friction.resolve("control.friction", &arm_nv)?;
         if let Some(c) = model.chains.iter().find(|c| c.nv() > MAX_JOINTS_PER_ARM) {
             return Err(ParamError::new(
                 format!("model.arms.{}", c.name),
@@ -443,6 +502,12 @@ impl Controller {
             t_valid_from: 0.0,
             max_substep: 1.0,
             faults: 0,
+            friction,
+            tau_f: vec![0.0; n],
+            tare: vec![0.0; n],
+            mean_tau: vec![0.0; n],
+            mean_qd: vec![0.0; n],
+            mean_since: f64::INFINITY,
             out: ControlOutput {
                 effort: vec![0.0; n],
                 q_des: vec![0.0; n],
@@ -549,8 +614,12 @@ impl Controller {
                     Box::new(MomentumObserver::new(chain, self.params.momentum_gain))
                 }
             };
-            let start = &self.out.tau_ext[arm.offset..arm.offset + chain.nv()];
-            arm.estimator.reset(Some(start));
+            let (o, k) = (arm.offset, chain.nv());
+            let mut start = [0.0; MAX_JOINTS_PER_ARM];
+            for i in 0..k {
+                start[i] = self.out.tau_ext[o + i] + self.tare[o + i];
+            }
+            arm.estimator.reset(Some(&start[..k]));
         }
     }
 
@@ -843,6 +912,14 @@ impl Controller {
                     arm.bias.fill(0.0);
                 }
             }
+            // Friction as the model knows it acts like a bias: `h_B − τ̂_f(θ̂̇)`, so the command
+            // (and, observing, the input taken from the measured torque) cancels it and ψ
+            // keeps only what the model lacks.
+            for i in 0..k {
+                let tf = self.friction.torque(o + i, vh[i]);
+                self.tau_f[o + i] = tf;
+                arm.bias[i] -= tf;
+            }
             if observe {
                 out.effort[o..o + k].copy_from_slice(&self.applied[o..o + k]);
             } else {
@@ -867,6 +944,7 @@ impl Controller {
                 q: qh,
                 qd: vh,
                 tau_applied: &self.applied[o..o + k],
+                friction: &self.tau_f[o..o + k],
                 psi: &out.psi_hat[o..o + k],
                 inertia: &arm.inertia,
                 bias: &arm.bias,
@@ -876,6 +954,18 @@ impl Controller {
                 out.tau_ext[o..o + k].fill(0.0);
                 arm.estimator.reset(None);
                 self.t_valid_from = t + self.params.warmup_s;
+            }
+            // The means for a tare, of the raw estimate.
+            let w = if est_dt > 0.0 {
+                1.0 - (-est_dt / self.params.tare_window_s).exp()
+            } else {
+                1.0
+            };
+            for i in 0..k {
+                let j = o + i;
+                self.mean_tau[j] += w * (out.tau_ext[j] - self.mean_tau[j]);
+                self.mean_qd[j] += w * (vh[i] - self.mean_qd[j]);
+                out.tau_ext[j] -= self.tare[j];
             }
             let rot = arm.data.o_m_tip.rot;
             out.wrench[a] = arm.wrench.solve(
@@ -887,7 +977,47 @@ impl Controller {
             out.wrench_base[a] = out.wrench[a].in_world(&rot);
         }
         out.estimate_valid = t >= self.t_valid_from;
+        if reinit || !out.estimate_valid {
+            self.mean_since = f64::INFINITY;
+        } else if self.mean_since.is_infinite() {
+            self.mean_since = t;
+        }
         Ok(&self.out)
+    }
+
+    /// Zero the estimate here, as one zeroes a force/torque sensor: from now on the mean raw
+    /// estimate over the last `tare_window_s` is subtracted from every estimate (torques, and
+    /// the wrenches through them). Refused, the tare in use kept, unless the estimate has been
+    /// valid for a window and every joint's mean speed over it is below `tare_max_speed`.
+    /// What a tare removes is a constant offset at this configuration: an unmodelled
+    /// payload's gravity torque changes as the arm moves, friction and inertia errors only
+    /// act while it moves, so neither stays zeroed once it does.
+    pub fn tare(&mut self) -> Result<(), TareError> {
+        let t = self.t_prev.ok_or(TareError::NotStarted)?;
+        let window = self.params.tare_window_s;
+        if !self.out.estimate_valid || t - self.mean_since < window {
+            return Err(TareError::NotSettled { window_s: window });
+        }
+        let max = self.params.tare_max_speed;
+        if let Some(j) = (0..self.mean_qd.len()).find(|&j| self.mean_qd[j].abs() > max) {
+            return Err(TareError::Moving {
+                joint: self.joint_name(j),
+                speed: self.mean_qd[j],
+                max,
+            });
+        }
+        self.tare.copy_from_slice(&self.mean_tau);
+        Ok(())
+    }
+
+    /// Forget the tare: the estimates are the estimators' own again.
+    pub fn clear_tare(&mut self) {
+        self.tare.fill(0.0);
+    }
+
+    /// The offsets a tare subtracts, per joint (N·m or N).
+    pub fn tare_offsets(&self) -> &[f64] {
+        &self.tare
     }
 
     /// Observe mode: the observers' input over the interval just ended from the measured

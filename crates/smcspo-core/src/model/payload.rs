@@ -6,6 +6,7 @@
 use super::spatial::Inertia;
 use super::urdf::check_inertia;
 use super::{Attach, Model};
+use crate::params::ParamError;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
@@ -30,19 +31,23 @@ pub struct Payload {
 impl Payload {
     /// The payload's inertia in its link's frame, if physical ([`check_inertia`]); `key`
     /// prefixes the message.
-    pub fn inertia_in_link(&self, key: &str) -> Result<Inertia, String> {
+    pub fn inertia_in_link(&self, key: &str) -> Result<Inertia, ParamError> {
         let [ixx, ixy, ixz, iyy, iyz, izz] = self.inertia;
         let tensor = Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
         if !self.com.iter().all(|x| x.is_finite()) {
-            return Err(format!("{key}.com: must be finite, got {:?}", self.com));
-        }
-        if self.com.iter().any(|x| x.abs() > 10.0) {
-            return Err(format!(
-                "{key}.com: {:?} m is more than 10 m from the link",
-                self.com
+            return Err(ParamError::new(
+                format!("{key}.com"),
+                format!("must be finite, got {:?}", self.com),
             ));
         }
-        check_inertia(self.mass, &tensor, "mass", "inertia").map_err(|e| format!("{key}: {e}"))?;
+        if self.com.iter().any(|x| x.abs() > 10.0) {
+            return Err(ParamError::new(
+                format!("{key}.com"),
+                format!("{:?} m is more than 10 m from the link", self.com),
+            ));
+        }
+        check_inertia(self.mass, &tensor, "mass", "inertia")
+            .map_err(|e| ParamError::new(key, e))?;
         Ok(Inertia {
             mass: self.mass,
             com: Vector3::from(self.com),
@@ -62,18 +67,24 @@ impl Model {
     /// Replace the model's payloads (none: the URDF's bodies alone). Each is checked whole
     /// first: on an error (named by `key[i]`) the model is unchanged. A link fixed to the
     /// world, or unknown, is refused: a payload there moves no joint.
-    pub fn set_payloads(&mut self, payloads: &[Payload], key: &str) -> Result<(), String> {
+    pub fn set_payloads(&mut self, payloads: &[Payload], key: &str) -> Result<(), ParamError> {
         let mut placed = Vec::with_capacity(payloads.len());
         for (i, p) in payloads.iter().enumerate() {
             let k = format!("{key}[{i}]");
             match self.link_placement(&p.link) {
                 None => {
-                    return Err(format!("{k}.link: no link '{}' in the model", p.link));
+                    return Err(ParamError::new(
+                        format!("{k}.link"),
+                        format!("no link '{}' in the model", p.link),
+                    ));
                 }
                 Some((Attach::World, _)) => {
-                    return Err(format!(
-                        "{k}.link: '{}' is fixed to the world: a payload there moves no joint",
-                        p.link
+                    return Err(ParamError::new(
+                        format!("{k}.link"),
+                        format!(
+                            "'{}' is fixed to the world: a payload there moves no joint",
+                            p.link
+                        ),
                     ));
                 }
                 Some(_) => {}
