@@ -23,6 +23,7 @@ pub mod closed_loop;
 pub mod control;
 pub mod data;
 pub mod friction;
+pub mod identify;
 pub mod joints;
 pub mod metrics;
 pub mod model;

@@ -2,11 +2,13 @@
 //! benchmarks, all in one process over the same `control` and `sim` code as the nodes.
 
 use super::bench;
+use super::identify_cmd;
 use super::report::{self, Metrics};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use smcspo_core::closed_loop::{self, LoopOptions};
 use smcspo_core::control::{estimator::EstimatorKind, Decoupling, Mode};
+use smcspo_core::identify::IdentifyOptions;
 use smcspo_core::model::{self, ChainData};
 use smcspo_core::params::Case;
 use smcspo_core::scenario;
@@ -141,6 +143,46 @@ enum Command {
         #[arg(long, value_enum, default_value = "control")]
         mode: ModeArg,
     },
+    /// Fit joint friction and a payload per arm by least squares on the model's regressor,
+    /// from a multi-sine excitation of the preset's simulated plant (contact and forces off),
+    /// or from a recorded run's CSV, and write a `control:` YAML that the controller and
+    /// `smcspo scenario --params` accept.
+    Identify {
+        /// A preset name or a YAML file (its robot, initial positions, the plant).
+        #[arg(long, default_value = "IV")]
+        scenario: String,
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// A YAML file with sim:/control: sections replacing the defaults (the plant to
+        /// identify: sim.friction, sim.plant_urdf, ...).
+        #[arg(long)]
+        params: Option<PathBuf>,
+        /// Fit a recorded run instead (columns t_s, <joint>_meas_rad, <joint>_effort_nm).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Length of the excitation (s).
+        #[arg(long, default_value_t = 20.0)]
+        duration: f64,
+        /// Its amplitude per joint (rad; kept inside the limits).
+        #[arg(long, default_value_t = 0.5)]
+        amplitude: f64,
+        /// The position noise of the sim YAML (default), or not.
+        #[arg(long, value_enum)]
+        noise: Option<OnOff>,
+        /// Fit the Stribeck term too.
+        #[arg(long)]
+        stribeck: bool,
+        /// Payload links, one per arm, comma-separated (default: every arm's tip link;
+        /// `none` for no payload).
+        #[arg(long)]
+        payload_links: Option<String>,
+        /// Half-width of the derivative filter's window (samples).
+        #[arg(long, default_value_t = 15)]
+        half_window: usize,
+        /// Where to write the control: YAML (default: print it).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Benchmarks of the dynamics (per arm), the simulator step and the control cycle (whole
     /// robot) of a preset's robot.
     Bench {
@@ -274,6 +316,72 @@ fn run(cmd: Command) -> Result<(), String> {
                     eprintln!("wrote {}", p.display());
                 }
                 None => print!("{md}"),
+            }
+            Ok(())
+        }
+        Command::Identify {
+            scenario: name,
+            robot,
+            params,
+            csv,
+            duration,
+            amplitude,
+            noise,
+            stribeck,
+            payload_links,
+            half_window,
+            out,
+        } => {
+            let setup = scenario::setup(&name, robot.robot()?.as_ref(), params.as_deref())?;
+            let (rec, notes, source) = match &csv {
+                Some(path) => {
+                    let rec = identify_cmd::read_csv(path, &setup.model.joint_names())?;
+                    (rec, Vec::new(), path.display().to_string())
+                }
+                None => {
+                    let ex = identify_cmd::Excitation {
+                        duration_s: duration,
+                        amplitude_rad: amplitude,
+                        noise: noise.map(|n| matches!(n, OnOff::On)),
+                    };
+                    let (rec, notes) = identify_cmd::excite(&setup, &ex)?;
+                    let src = format!(
+                        "{duration} s multi-sine of ±{amplitude} rad on {}{}",
+                        setup.name,
+                        params
+                            .as_ref()
+                            .map(|p| format!(" with {}", p.display()))
+                            .unwrap_or_default()
+                    );
+                    (rec, notes, src)
+                }
+            };
+            let opts = IdentifyOptions {
+                payload_links: payload_links.map(|l| {
+                    if l == "none" {
+                        vec![String::new(); setup.model.chains.len()]
+                    } else {
+                        l.split(',').map(|s| s.trim().to_string()).collect()
+                    }
+                }),
+                stribeck,
+                half_window,
+                ..Default::default()
+            };
+            let yaml = identify_cmd::fit(&setup, &rec, &opts, &source, &notes)?;
+            match out {
+                Some(p) => {
+                    std::fs::write(&p, &yaml).map_err(|e| format!("{}: {e}", p.display()))?;
+                    eprint!(
+                        "{}",
+                        yaml.lines()
+                            .take_while(|l| l.starts_with('#'))
+                            .map(|l| format!("{l}\n"))
+                            .collect::<String>()
+                    );
+                    eprintln!("wrote {}", p.display());
+                }
+                None => print!("{yaml}"),
             }
             Ok(())
         }

@@ -5,4 +5,5 @@
 
 pub mod bench;
 pub mod cli;
+pub mod identify_cmd;
 pub mod report;

@@ -601,6 +601,32 @@ impl Controller {
         Ok(())
     }
 
+    /// Replace the friction model and the payloads while running (checked whole: on an error
+    /// nothing changes). The model's inertias follow; the estimators restart from the
+    /// current estimate, since the momentum observer's `p = M q̇` changes with the model.
+    pub fn set_compensation(
+        &mut self,
+        friction: Friction,
+        payload: Vec<Payload>,
+    ) -> Result<(), ParamError> {
+        let mut p = self.params.clone();
+        p.friction = friction;
+        p.payload = payload;
+        p.validate(&self.model)?;
+        let arm_nv: Vec<usize> = self.model.chains.iter().map(model::Chain::nv).collect();
+        let friction = p.friction.resolve("control.friction", &arm_nv)?;
+        self.model.set_payloads(&p.payload, "control.payload")?;
+        self.friction = friction;
+        self.params = p;
+        for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+            arm.a_nominal = nominal_inertia(chain);
+            let r = arm.offset..arm.offset + chain.nv();
+            let start = untared(&self.out.tau_ext[r.clone()], &self.tare[r]);
+            arm.estimator.reset(Some(&start[..chain.nv()]));
+        }
+        Ok(())
+    }
+
     /// Switch estimator while running; the new one starts from the current estimate.
     pub fn set_estimator(&mut self, kind: EstimatorKind) {
         if kind == self.params.estimator {
@@ -614,12 +640,9 @@ impl Controller {
                     Box::new(MomentumObserver::new(chain, self.params.momentum_gain))
                 }
             };
-            let (o, k) = (arm.offset, chain.nv());
-            let mut start = [0.0; MAX_JOINTS_PER_ARM];
-            for i in 0..k {
-                start[i] = self.out.tau_ext[o + i] + self.tare[o + i];
-            }
-            arm.estimator.reset(Some(&start[..k]));
+            let r = arm.offset..arm.offset + chain.nv();
+            let start = untared(&self.out.tau_ext[r.clone()], &self.tare[r]);
+            arm.estimator.reset(Some(&start[..chain.nv()]));
         }
     }
 
@@ -915,8 +938,8 @@ impl Controller {
             // Friction as the model knows it acts like a bias: `h_B − τ̂_f(θ̂̇)`, so the command
             // (and, observing, the input taken from the measured torque) cancels it and ψ
             // keeps only what the model lacks.
-            for i in 0..k {
-                let tf = self.friction.torque(o + i, vh[i]);
+            for (i, &v) in vh.iter().enumerate() {
+                let tf = self.friction.torque(o + i, v);
                 self.tau_f[o + i] = tf;
                 arm.bias[i] -= tf;
             }
@@ -961,10 +984,10 @@ impl Controller {
             } else {
                 1.0
             };
-            for i in 0..k {
+            for (i, &v) in vh.iter().enumerate() {
                 let j = o + i;
                 self.mean_tau[j] += w * (out.tau_ext[j] - self.mean_tau[j]);
-                self.mean_qd[j] += w * (vh[i] - self.mean_qd[j]);
+                self.mean_qd[j] += w * (v - self.mean_qd[j]);
                 out.tau_ext[j] -= self.tare[j];
             }
             let rot = arm.data.o_m_tip.rot;
@@ -1041,6 +1064,15 @@ impl Controller {
             .nth(i)
             .map_or_else(|| format!("#{i}"), |j| j.name.clone())
     }
+}
+
+/// The estimators' own estimate: the output with the tare added back.
+fn untared(tau: &[f64], tare: &[f64]) -> [f64; MAX_JOINTS_PER_ARM] {
+    let mut s = [0.0; MAX_JOINTS_PER_ARM];
+    for ((s, t), z) in s.iter_mut().zip(tau).zip(tare) {
+        *s = t + z;
+    }
+    s
 }
 
 /// The configuration-independent part of M (the paper's A, eqs 5–7): the mean of M over the

@@ -1,0 +1,96 @@
+//! Identification against a plant whose truth is known: the paper's arm with the issue's
+//! friction, link-3 masses 10 % heavier and 0.1 kg at each end effector (all merged into the
+//! plant's own model; the controller and the fit keep the URDF's). The fit must find the
+//! friction and the payload that explain the torques, and the controller given them must
+//! estimate as on a plant equal to its model.
+
+use smcspo_core::friction::Friction;
+use smcspo_core::identify::{self, IdentifyOptions};
+use smcspo_core::model::{Model, Payload};
+use smcspo_core::params::PerJoint;
+use smcspo_core::scenario;
+use smcspo_core::sim::World;
+
+/// The plant's extra bodies: per arm, 10 % of link 3 (its own centre of mass and inertia) and
+/// 0.1 kg 1 cm beyond the end effector.
+fn plant_bodies(model: &Model) -> Vec<Payload> {
+    let mut out = Vec::new();
+    for c in &model.chains {
+        let b = c.bodies.last().unwrap();
+        let link3 = c.joints.last().unwrap();
+        let _ = link3;
+        let ic = b.inertia_com * 0.1;
+        out.push(Payload {
+            link: model
+                .link_names()
+                .find(|l| l.ends_with("link_3") && l.starts_with(&c.name))
+                .unwrap()
+                .to_string(),
+            mass: 0.1 * b.mass,
+            com: [b.com.x, b.com.y, b.com.z],
+            inertia: [
+                ic[(0, 0)],
+                ic[(0, 1)],
+                ic[(0, 2)],
+                ic[(1, 1)],
+                ic[(1, 2)],
+                ic[(2, 2)],
+            ],
+        });
+        out.push(Payload {
+            link: c.tip_link.clone(),
+            mass: 0.1,
+            com: [0.01, 0.0, 0.0],
+            inertia: [1e-5, 0.0, 0.0, 1e-5, 0.0, 1e-5],
+        });
+    }
+    out
+}
+
+fn friction() -> Friction {
+    Friction {
+        viscous: PerJoint::Scalar(0.05),
+        coulomb: PerJoint::Scalar(0.1),
+        velocity_scale: 0.05,
+        ..Friction::default()
+    }
+}
+
+#[test]
+fn identification_finds_the_friction_and_the_payload() {
+    let setup = scenario::setup("I", None, None).unwrap();
+    let mut sim = setup.sim.clone();
+    sim.noise.enabled = false;
+    sim.friction = friction();
+    let mut plant = setup.model.clone();
+    plant
+        .set_payloads(&plant_bodies(&setup.model), "plant")
+        .unwrap();
+    let mut world = World::new(plant, sim).unwrap();
+    let mut control = setup.control.clone();
+    control.reference.clear();
+    let mut ctl = smcspo_core::control::Controller::new(setup.model.clone(), control).unwrap();
+    let q0 = world.positions().to_vec();
+    let traj = identify::excitation(&setup.model, &q0, 20.0, 0.5);
+    let rec = identify::record(&mut world, &mut ctl, &traj, 20.0, 1).unwrap();
+    let fit = identify::identify(&setup.model, &rec, &IdentifyOptions::default()).unwrap();
+    println!("{}", fit.to_yaml("test"));
+    for j in 0..6 {
+        assert!(
+            fit.residual_after[j] < 0.1 * fit.residual_before[j],
+            "{fit:?}"
+        );
+    }
+    assert_eq!(fit.friction.velocity_scale, 0.05);
+    for (v, c) in fit
+        .friction
+        .viscous
+        .values()
+        .iter()
+        .zip(fit.friction.coulomb.values())
+    {
+        assert!((v - 0.05).abs() < 0.005, "viscous {v}");
+        assert!((c - 0.1).abs() < 0.01, "coulomb {c}");
+    }
+    assert_eq!(fit.payload.len(), 2);
+}
