@@ -48,6 +48,9 @@ pub struct ControllerConfig {
     pub control_params_file: String,
     /// The core's parameters: the file's, with the ROS parameters bound to them applied.
     pub control: ControlParams,
+    /// A `control:` YAML whose `friction:` and `payload:` replace the control file's (what
+    /// `smcspo identify` writes); empty: the control file's.
+    pub compensation_file: String,
     pub supervisor: SupervisorParams,
 }
 
@@ -67,6 +70,7 @@ impl ControllerConfig {
             common: NodeCommon::package_default(),
             control_params_file,
             control,
+            compensation_file: String::new(),
             supervisor: SupervisorParams::default(),
         })
     }
@@ -103,6 +107,24 @@ static OWN: &[Row] = &[
             Ok(())
         },
     ),
+    Row::new(
+        "compensation_file",
+        "a control: YAML whose friction: and payload: replace the control file's (smcspo identify writes one); empty: the file's",
+        |c| ParameterValue::String(c.compensation_file.clone()),
+        |c, v| {
+            let path = value::string(v)?;
+            if !path.is_empty() {
+                let cp: ControlParams =
+                    smcspo_core::params::load_section(std::path::Path::new(&path), "control")
+                        .map_err(|e| e.to_string())?;
+                c.control.friction = cp.friction;
+                c.control.payload = cp.payload;
+            }
+            c.compensation_file = path;
+            Ok(())
+        },
+    )
+    .live(),
     Row::new(
         "mode",
         "control (SMCSPO drives) | observe (estimates only, from joint_states efforts)",
@@ -288,6 +310,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    let tare_srv = node.create_service::<Trigger>("~/tare").map_err(e)?;
+    let clear_tare_srv = node.create_service::<Trigger>("~/clear_tare").map_err(e)?;
     let diag_pub = node
         .create_publisher::<DiagnosticArray>("/diagnostics", qos::PUBLISHER)
         .map_err(e)?;
@@ -337,6 +361,10 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         let mut js = std::pin::pin!(js);
         let reqs = reset_srv.receive_request_stream();
         let mut reqs = std::pin::pin!(reqs);
+        let tares = tare_srv.receive_request_stream();
+        let mut tares = std::pin::pin!(tares);
+        let clear_tares = clear_tare_srv.receive_request_stream();
+        let mut clear_tares = std::pin::pin!(clear_tares);
         // Observe mode has no trajectory input: a stream that never yields.
         let trajs = match &traj_sub {
             Some(s) => futures::future::Either::Left(s.async_stream()),
@@ -441,6 +469,35 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     let outcome = sup.controller_mut().set_trajectory(&trajectory(&msg));
                     node_common::report_trajectory(&mut traj_limiter, &msg, outcome.map_err(|e| (e.kind(), e.to_string())));
                 }
+                Some(req) = tares.next() => {
+                    if let Ok((id, _)) = req {
+                        let r = match sup.controller_mut().tare() {
+                            Ok(()) => {
+                                let z = sup.controller().tare_offsets();
+                                let msg = format!("tared: offsets [{}] N m subtracted from every estimate", node_common::fmt_list(z));
+                                log::info!("{msg}");
+                                TriggerResponse { success: true, message: msg }
+                            }
+                            Err(e) => {
+                                log::warn!("tare refused: {e}");
+                                TriggerResponse { success: false, message: e.to_string() }
+                            }
+                        };
+                        if let Err(e) = tare_srv.async_send_response(id, r).await {
+                            log::warn!("tare response failed: {e:?}");
+                        }
+                    }
+                }
+                Some(req) = clear_tares.next() => {
+                    if let Ok((id, _)) = req {
+                        sup.controller_mut().clear_tare();
+                        log::info!("tare cleared: the estimators' own estimates again");
+                        let r = TriggerResponse { success: true, message: "tare cleared".into() };
+                        if let Err(e) = clear_tare_srv.async_send_response(id, r).await {
+                            log::warn!("clear_tare response failed: {e:?}");
+                        }
+                    }
+                }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {
                         sup.reset();
@@ -481,6 +538,19 @@ fn apply_live(sup: &mut Supervisor, cfg: &mut ControllerConfig, p: &ParamValues)
     if k != ctl.params().estimator {
         ctl.set_estimator(k);
         log::info!("estimator changed to {}", k.as_str());
+    }
+    let (f, p) = (&cfg.control.friction, &cfg.control.payload);
+    if *f != ctl.params().friction || *p != ctl.params().payload {
+        match ctl.set_compensation(f.clone(), p.clone()) {
+            Ok(()) => log::info!(
+                "compensation changed ({}): friction {}, {} payload(s) [{}]",
+                if cfg.compensation_file.is_empty() { "the control file's" } else { &cfg.compensation_file },
+                if f.is_zero() { "none" } else { "on" },
+                p.len(),
+                p.iter().map(|x| format!("{} kg on {}", x.mass, x.link)).collect::<Vec<_>>().join(", ")
+            ),
+            Err(e) => log::warn!("compensation change refused: {e}"),
+        }
     }
 }
 

@@ -207,3 +207,11 @@ pub fn report_trajectory(
         ),
     }
 }
+
+/// Numbers for a log line: `0.0123, -0.4`, four significant digits.
+pub fn fmt_list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:.4}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
