@@ -16,8 +16,11 @@ sim:
   # Locked joints (moving joints on no arm's path: fingers, a gripper below the tip, a head):
   # name -> position; the others are held at 0 clamped into their limits, <mimic> joints follow.
   locked_joints: {}
+  # Joint friction, per joint (a plant that is not the model: docs/plants.md):
   # tau_f = -viscous*qd - (coulomb + stribeck*exp(-(qd/stribeck_velocity)^2))*tanh(qd/velocity_scale)
-  # (crate smcspo_core::friction; the controller's `control.friction` is the same family). Off:
+  # viscous b, Coulomb c and the Stribeck breakaway s above Coulomb, fading over
+  # stribeck_velocity; the sign is smoothed over velocity_scale so that RK4 sees smooth
+  # dynamics (crate smcspo_core::friction; the controller's `control.friction` is the same family). Off:
   # the paper's model has none, so any friction shows up in the estimate. Scalars apply to every
   # joint; a list gives one value per joint of an arm (applied to every arm of that size) or one
   # per joint (model order). Keep (viscous + (coulomb+stribeck)/velocity_scale)*dt well below the
@@ -64,6 +67,28 @@ sim:
   # Pure torque disturbances on named joints (N m; N on a prismatic joint), same timing keys:
   #   - {joint: left_joint_3, torque: 0.4, start: {time_s: 3.0}, ramp_s: 0.2, duration_s: 2.0}
   joint_torques: []
+  # Actuator dynamics between the saturated command and the joint (a plant that is not the
+  # model: docs/plants.md). First-order lag dtau_a/dt = (sat(tau_cmd) - tau_a)/T, integrated
+  # exactly with the command held over each step (stable for any T, even below dt); T = 0: the
+  # command acts at once. Then ripple tau_r = amplitude*sin(per_turn*q) is added (absolute N m;
+  # per_turn periods per joint revolution, e.g. 6 for 6 pole pairs; revolute joints only). The
+  # torque that acts, tau_a + tau_r, is the truth's applied_effort and joint_states.effort.
+  # Per joint: a scalar, one value per joint of an arm, or one per joint (model order).
+  actuator:
+    time_constant_s: 0.0   # s, T (0: ideal)
+    ripple:
+      amplitude: 0.0       # N m
+      per_turn: 6.0        # periods per revolution
+  # Encoder models on the measured positions (the truth and the velocities are unaffected):
+  # q_meas = Q(q + w) + the held noise below, w white Gaussian (std dev white_noise_rad, a new
+  # draw per joint every physics step, from `noise.seed` on its own stream), Q quantization
+  # to 2 pi/counts_per_turn on revolute joints (null: none) and resolution_m on prismatic ones
+  # (needed there when counts_per_turn is set). E.g. a 17-bit encoder: counts_per_turn: 131072.
+  # Independent of noise.enabled (--noise off switches off the held noise only).
+  encoder:
+    counts_per_turn: null  # counts per revolution (>= 2)
+    resolution_m: null     # m, prismatic joints
+    white_noise_rad: 0.0   # rad (m on prismatic joints), std dev
   # Encoder noise: uniform in [-a, a], a new independent draw per joint every hold_s of sim time,
   # from ChaCha8 seeded with `seed`: the paper's noise test (0.08 deg, 0.1 s, seed 0).
   noise:
@@ -82,3 +107,8 @@ sim:
     kind: none
     bandwidth_hz: 5.0   # Hz; keep 2 pi bandwidth_hz / rate_hz well below 1
     damping_ratio: 1.0  # zeta (1: critically damped)
+  # The plant's own URDF (absolute, or relative to the package's data directory like
+  # robot.urdf), same arms and joints as the robot's: the world integrates it while the
+  # controller keeps the robot's model (mass, inertia and payload errors). null: the plant is
+  # the model. E.g. urdf/dual_arm_plant_error.urdf (params/plants/plant_error.yaml).
+  plant_urdf: null

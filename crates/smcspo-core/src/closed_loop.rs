@@ -55,7 +55,9 @@ pub fn build(setup: &Setup, opts: &LoopOptions) -> Result<(World, Controller), S
     if let Some(m) = opts.mode {
         control.mode = m;
     }
-    let world = World::new(setup.model.clone(), sim).map_err(|e| e.to_string())?;
+    // The plant's own URDF if `sim.plant_urdf` names one; the controller keeps the setup's.
+    let plant = crate::sim::plant_model(&setup.model, &sim).map_err(|e| e.to_string())?;
+    let world = World::new(plant, sim).map_err(|e| e.to_string())?;
     let ctl = Controller::new(setup.model.clone(), control).map_err(|e| e.to_string())?;
     Ok((world, ctl))
 }

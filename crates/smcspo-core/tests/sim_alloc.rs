@@ -2,7 +2,7 @@
 //! thread so that parallel tests do not disturb each other).
 
 use smcspo_core::model;
-use smcspo_core::sim::{Case, Integrator, Start, World};
+use smcspo_core::sim::{Case, Integrator, PerJoint, Start, World};
 
 /// The paper's arm at home (params/scenarios/*.yaml).
 const HOME: [f64; 3] = [
@@ -59,6 +59,14 @@ fn stepping_allocates_nothing() {
         p.integrator = integrator;
         if case == Case::II {
             p.external[0].start = Start::Time { time_s: 0.0 };
+        }
+        if case == Case::III {
+            // The plant models' paths too: lag, ripple, quantization, white noise, friction.
+            p.actuator.time_constant_s = PerJoint::Scalar(0.005);
+            p.actuator.ripple.amplitude = PerJoint::Scalar(0.01);
+            p.encoder.counts_per_turn = Some(1 << 17);
+            p.encoder.white_noise_rad = 1e-5;
+            p.friction.stribeck = PerJoint::Scalar(0.02);
         }
         let mut w = World::new(m.clone(), p).unwrap();
         // Overlapping pads so that the contact path runs too.

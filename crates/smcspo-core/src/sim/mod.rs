@@ -10,25 +10,34 @@
 //! `k` (world frame), `J_k` the world-frame Jacobian of its point of application and `τ_d` the
 //! joint disturbances:
 //!
-//! `M(q) q̈ + C(q, q̇) q̇ + g(q) = sat(τ_cmd) + τ_f(q̇) + τ_d + Σ_k J_kᵀ w_k`,
+//! `M(q) q̈ + C(q, q̇) q̇ + g(q) = τ_a + τ_r(q) + τ_f(q̇) + τ_d + Σ_k J_kᵀ w_k`,
 //!
-//! solved for `q̈` by the articulated-body algorithm. The arms are coupled only through contact,
-//! which is evaluated at every integrator stage from both arms' stage states.
+//! with `τ_a` the actuators' output (`sat(τ_cmd)` itself, or through a first-order lag) and
+//! `τ_r` their torque ripple ([`Actuator`]), solved for `q̈` by the articulated-body algorithm.
+//! The arms are coupled only through contact, which is evaluated at every integrator stage from
+//! both arms' stage states.
+//!
+//! Plants that are not the model (all off by default): the world may integrate the plant's own
+//! URDF instead of the controller's ([`plant_model`]), joint friction ([`Friction`]), actuator
+//! dynamics ([`Actuator`]), encoders that quantize and add white noise ([`Encoder`]). The
+//! ground truth's external torque stays only what the environment applies (`docs/plants.md`).
 //!
 //! This layer knows nothing of [`crate::control`] (our controller and estimators) or ROS. Frames, signs and the contact geometry are in
 //! `docs/geometry.md`; defaults and why in `params/sim.yaml`.
 
 mod forces;
 mod params;
+mod plant;
 mod plant_control;
 mod world;
 
 pub use crate::params::Case;
 pub use forces::{envelope, hunt_crossley};
 pub use params::{
-    Contact, ContactPair, ExternalForce, ForceFrame, Friction, Integrator, JointTorque, Noise,
-    PerJoint, SimParams, Start,
+    Actuator, Contact, ContactPair, Encoder, ExternalForce, ForceFrame, Friction, Integrator,
+    JointTorque, Noise, PerJoint, Ripple, SimParams, Start,
 };
+pub use plant::plant_model;
 pub use plant_control::{
     PlantControlKind, PlantControlParams, PlantController, BANDWIDTH_RANGE_HZ, DAMPING_RANGE,
 };

@@ -10,7 +10,7 @@ use crate::params::{
 };
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Parameters of the simulated world.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -36,6 +36,12 @@ pub struct SimParams {
     pub noise: Noise,
     /// The simulated robot's own controller (none: the efforts come from outside).
     pub plant_controller: PlantControlParams,
+    /// The plant's own URDF (absolute, or found as the package's data files are): the world
+    /// integrates its model while the controller keeps the scenario's (mass, inertia, payload
+    /// errors). None: the plant is the model. See [`crate::sim::plant_model`].
+    pub plant_urdf: Option<PathBuf>,
+    pub actuator: Actuator,
+    pub encoder: Encoder,
 }
 
 impl Default for SimParams {
@@ -52,8 +58,84 @@ impl Default for SimParams {
             joint_torques: Vec::new(),
             noise: Noise::default(),
             plant_controller: PlantControlParams::default(),
+            plant_urdf: None,
+            actuator: Actuator::default(),
+            encoder: Encoder::default(),
         }
     }
+}
+
+/// Actuator dynamics between the (saturated) command and the joint, per joint `j`:
+///
+/// `τ̇_a = (sat(τ_cmd) − τ_a) / T_j` (a first-order lag; `T_j = 0`: `τ_a = sat(τ_cmd)`), and the
+/// torque that acts `τ_a + A_j sin(n q_j)` (torque ripple of a motor with `n` periods per
+/// joint revolution: cogging, commutation). With the command held over a step the lag is
+/// integrated exactly, `τ_a(t + s) = τ_cmd + (τ_a(t) − τ_cmd) e^{−s/T}`, and RK4 samples it at
+/// its stage times (stable for any `T`, even below `dt`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Actuator {
+    /// `T`, s, per joint (0: ideal).
+    pub time_constant_s: PerJoint,
+    pub ripple: Ripple,
+}
+
+impl Default for Actuator {
+    fn default() -> Self {
+        Actuator {
+            time_constant_s: PerJoint::Scalar(0.0),
+            ripple: Ripple::default(),
+        }
+    }
+}
+
+impl Actuator {
+    /// No lag and no ripple on any joint.
+    pub fn is_ideal(&self) -> bool {
+        [&self.time_constant_s, &self.ripple.amplitude]
+            .iter()
+            .all(|v| v.values().iter().all(|&x| x == 0.0))
+    }
+}
+
+/// Torque ripple `τ_r = A sin(n q)`: absolute amplitude `A` (N·m, per joint), `n` periods per
+/// joint revolution (revolute joints only: a prismatic joint with `A > 0` is refused).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Ripple {
+    /// `A`, N·m, per joint.
+    pub amplitude: PerJoint,
+    /// `n`, periods per revolution (e.g. 6 for a 6-pole-pair motor on the joint).
+    pub per_turn: f64,
+}
+
+impl Default for Ripple {
+    fn default() -> Self {
+        Ripple {
+            amplitude: PerJoint::Scalar(0.0),
+            per_turn: 6.0,
+        }
+    }
+}
+
+/// Encoder models on the measured positions, besides the paper's held noise ([`Noise`]):
+/// `q_meas = Q(q + w) + n_held`, with `w` white Gaussian noise (a new draw per joint at every
+/// physics step) and `Q(x) = Δ round(x / Δ)` quantization, `Δ = 2π / counts_per_turn` on a
+/// revolute joint and `resolution_m` on a prismatic one. The noise goes in before the
+/// quantizer, as a real encoder's does (it dithers the count). Positions only: the velocity
+/// the world reports stays the true one, as with the held noise.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Encoder {
+    /// Counts per revolution of a revolute joint (≥ 2); none: no quantization.
+    pub counts_per_turn: Option<u64>,
+    /// Resolution of a prismatic joint, m; none: not quantized. With `counts_per_turn` set, a
+    /// prismatic joint needs it (refused otherwise: a count per turn means nothing there).
+    pub resolution_m: Option<f64>,
+    /// Standard deviation of `w`, rad (m on a prismatic joint); drawn from
+    /// `ChaCha8Rng::seed_from_u64(noise.seed)` on stream 1 (the held noise uses stream 0), so
+    /// the two are independent and reproducible.
+    pub white_noise_rad: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -313,7 +395,46 @@ impl Validate for SimParams {
         check_positive(&format!("{p}.noise.hold_s"), n.hold_s)?;
         self.plant_controller
             .validate_at(&format!("{p}.plant_controller"))?;
+        if let Some(u) = &self.plant_urdf {
+            if u.as_os_str().is_empty() {
+                return Err(ParamError::new(
+                    format!("{p}.plant_urdf"),
+                    "must name a URDF file (leave it out, or null, for a plant equal to the model)",
+                ));
+            }
+        }
+        let a = &self.actuator;
+        per_joint_non_negative(&format!("{p}.actuator.time_constant_s"), &a.time_constant_s)?;
+        per_joint_non_negative(
+            &format!("{p}.actuator.ripple.amplitude"),
+            &a.ripple.amplitude,
+        )?;
+        check_positive(&format!("{p}.actuator.ripple.per_turn"), a.ripple.per_turn)?;
+        let e = &self.encoder;
+        if let Some(c) = e.counts_per_turn {
+            if c < 2 {
+                return Err(ParamError::new(
+                    format!("{p}.encoder.counts_per_turn"),
+                    format!("must be at least 2 (or null: no quantization), got {c}"),
+                ));
+            }
+        }
+        if let Some(r) = e.resolution_m {
+            check_positive(&format!("{p}.encoder.resolution_m"), r)?;
+        }
+        check_non_negative(&format!("{p}.encoder.white_noise_rad"), e.white_noise_rad)?;
         Ok(())
+    }
+}
+
+/// Every value of `v` finite and `≥ 0`; a list's errors name the index (`key[2]`).
+fn per_joint_non_negative(key: &str, v: &PerJoint) -> Result<(), ParamError> {
+    match v {
+        PerJoint::Scalar(x) => check_non_negative(key, *x),
+        PerJoint::List(l) => l
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_non_negative(&format!("{key}[{i}]"), *x)),
     }
 }
 

@@ -1,11 +1,12 @@
-//! [`World`]: both arms, their contact, the external force profiles, friction, saturation and
-//! sensor noise, advanced together by one [`World::step`] call (MuJoCo's `mj_step`).
+//! [`World`]: both arms, their contact, the external force profiles, friction, saturation,
+//! actuator dynamics and encoder models, advanced together by one [`World::step`] call
+//! (MuJoCo's `mj_step`).
 
 use super::forces::{envelope, hunt_crossley};
 use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
 use crate::friction::FrictionModel;
 use crate::model::spatial::{stack, Pose};
-use crate::model::{self, Attach, ChainData, LinkFrame, Model, WorldFrame, Wrench};
+use crate::model::{self, Attach, ChainData, JointKind, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
 use nalgebra::{Vector3, Vector6};
 use rand::{Rng, SeedableRng};
@@ -67,7 +68,10 @@ pub struct GroundTruth {
     /// wrench (world-frame end-effector Jacobian, linear rows first), plus `Sⱼᵀ f_k` for a wrench
     /// `f_k` on any other body `k ≥ j` of the arm, plus the joint torque disturbances.
     pub external_torque: Vec<f64>,
-    /// The command after saturation, N·m.
+    /// The torque the actuators apply at this state, N·m: `τ_a + τ_r(q)`, the lag's output
+    /// (the saturated command itself when `sim.actuator` is ideal) plus the ripple; what a
+    /// joint torque sensor between actuator and link would read (friction is apart, in
+    /// `friction_torque`). With a lag it changes within a step; this is its value at `time`.
     pub applied_effort: Vec<f64>,
     /// Joint friction `τ_f(q̇)`, N·m (0 when friction is off).
     pub friction_torque: Vec<f64>,
@@ -192,6 +196,11 @@ struct Engine {
     joint_profiles: Vec<JointProfile>,
     live: Vec<LiveWrench>,
     friction: FrictionModel,
+    /// Torque ripple amplitude `A_j`, N·m (all zero: no ripple).
+    ripple: Vec<f64>,
+    /// Ripple periods per revolution `n`.
+    ripple_n: f64,
+    rippled: bool,
     arms: Vec<ArmForces>,
     tau: Vec<f64>,
     /// World-origin spatial force per body for [`model::aba_after_fk_bodies`].
@@ -371,11 +380,22 @@ impl Engine {
         }
     }
 
-    /// `q̈ = ABA(q, v, sat(τ_cmd) + τ_f(v) + τ_d(t), w_ext(t, q, v))` for every arm, into `out`.
-    fn accel(&mut self, t: f64, q: &[f64], v: &[f64], cmd: &[f64], out: &mut [f64]) {
+    /// Torque ripple `A_j sin(n q)` of joint `j`, N·m.
+    #[inline]
+    fn ripple(&self, j: usize, q: f64) -> f64 {
+        if self.rippled {
+            self.ripple[j] * (self.ripple_n * q).sin()
+        } else {
+            0.0
+        }
+    }
+
+    /// `q̈ = ABA(q, v, τ_a + τ_r(q) + τ_f(v) + τ_d(t), w_ext(t, q, v))` for every arm, into
+    /// `out`; `act` is the actuators' output `τ_a` at `t`.
+    fn accel(&mut self, t: f64, q: &[f64], v: &[f64], act: &[f64], out: &mut [f64]) {
         self.wrenches(t, q, v);
         for j in 0..q.len() {
-            self.tau[j] = cmd[j] + self.friction.torque(j, v[j]);
+            self.tau[j] = act[j] + self.ripple(j, q[j]) + self.friction.torque(j, v[j]);
         }
         if !self.joint_profiles.is_empty() {
             for (t, d) in self.tau.iter_mut().zip(&self.disturbance) {
@@ -445,6 +465,50 @@ impl NoiseGen {
     }
 }
 
+/// White Gaussian encoder noise: a new independent draw per joint at every physics step.
+struct WhiteGen {
+    sigma: f64,
+    seed: u64,
+    rng: ChaCha8Rng,
+    values: Vec<f64>,
+}
+
+impl WhiteGen {
+    /// The noise seed's stream 1: independent of the held noise (stream 0).
+    fn rng(seed: u64) -> ChaCha8Rng {
+        let mut r = ChaCha8Rng::seed_from_u64(seed);
+        r.set_stream(1);
+        r
+    }
+
+    fn reset(&mut self) {
+        self.rng = WhiteGen::rng(self.seed);
+        self.values.fill(0.0);
+    }
+
+    /// Box–Muller: `√(−2 ln u₁) cos(2π u₂)`, `u₁ ∈ (0, 1]` so that the logarithm is finite.
+    fn draw(&mut self) {
+        if self.sigma == 0.0 {
+            return;
+        }
+        for x in &mut self.values {
+            let u1 = 1.0 - self.rng.random::<f64>();
+            let u2: f64 = self.rng.random();
+            *x = self.sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        }
+    }
+}
+
+/// `Δ round(x / Δ)`, or `x` for `Δ = 0` (not quantized).
+#[inline]
+fn quantize(x: f64, delta: f64) -> f64 {
+    if delta > 0.0 {
+        (x / delta).round() * delta
+    } else {
+        x
+    }
+}
+
 /// The dual-arm world. Everything is allocated in [`World::new`]; [`World::step`] allocates
 /// nothing.
 pub struct World {
@@ -456,6 +520,25 @@ pub struct World {
     q: Vec<f64>,
     v: Vec<f64>,
     cmd: Vec<f64>,
+    /// The actuators' output `τ_a` (the lag's state; equal to `cmd` where `T = 0`).
+    act: Vec<f64>,
+    /// Per joint, the weights `w` of `τ_a − τ_cmd` in the lag's exact solution over a step,
+    /// `τ(s) = τ_cmd + (τ_a − τ_cmd) w` (all 0 where `T = 0`): at the mid and end stage times
+    /// (`e^{−dt/2T}`, `e^{−dt/T}`), its mean over the step (`(T/dt)(1 − e^{−dt/T})`), and the
+    /// first stage's ([`World::rk4`]).
+    decay_half: Vec<f64>,
+    decay_full: Vec<f64>,
+    decay_mean: Vec<f64>,
+    decay_first: Vec<f64>,
+    /// Some joint has a lag (else `act == cmd` and the stages use `cmd`).
+    lagged: bool,
+    /// `τ_a` at the first, mid and end stages of a step.
+    act_first: Vec<f64>,
+    act_half: Vec<f64>,
+    act_full: Vec<f64>,
+    /// Encoder resolution `Δ` per joint (0: not quantized).
+    resolution: Vec<f64>,
+    white: WhiteGen,
     // Integrator scratch.
     qs: Vec<f64>,
     vs: Vec<f64>,
@@ -490,6 +573,73 @@ impl World {
         let joint_names = model.joint_names();
         let q0 = initial_positions(&model, &params.initial_positions)?;
         let friction = params.friction.resolve("sim.friction", &arm_nv)?;
+        let kinds: Vec<JointKind> = model
+            .chains
+            .iter()
+            .flat_map(|c| c.joints.iter().map(|j| j.kind))
+            .collect();
+        let act = &params.actuator;
+        let tc = act
+            .time_constant_s
+            .expand("sim.actuator.time_constant_s", &arm_nv)?;
+        let decay = |s: f64| -> Vec<f64> {
+            tc.iter()
+                .map(|&t| if t > 0.0 { (-s / t).exp() } else { 0.0 })
+                .collect()
+        };
+        let (decay_half, decay_full) = (decay(0.5 * params.dt), decay(params.dt));
+        let h = params.dt;
+        let decay_mean: Vec<f64> = tc
+            .iter()
+            .map(|&t| {
+                if t > 0.0 {
+                    -(-h / t).exp_m1() * t / h
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let decay_first = (0..nv)
+            .map(|j| 6.0 * decay_mean[j] - 4.0 * decay_half[j] - decay_full[j])
+            .collect();
+        let ripple = act
+            .ripple
+            .amplitude
+            .expand("sim.actuator.ripple.amplitude", &arm_nv)?;
+        if let Some(j) = (0..nv).find(|&j| ripple[j] != 0.0 && kinds[j] == JointKind::Prismatic) {
+            return Err(ParamError::new(
+                "sim.actuator.ripple.amplitude",
+                format!(
+                    "joint '{}' is prismatic: ripple is per revolution, give it 0",
+                    joint_names[j]
+                ),
+            )
+            .into());
+        }
+        let enc = &params.encoder;
+        let mut resolution = vec![0.0; nv];
+        for j in 0..nv {
+            resolution[j] = match kinds[j] {
+                JointKind::Revolute => enc
+                    .counts_per_turn
+                    .map_or(0.0, |c| std::f64::consts::TAU / c as f64),
+                JointKind::Prismatic => match (enc.resolution_m, enc.counts_per_turn) {
+                    (Some(r), _) => r,
+                    (None, Some(_)) => {
+                        return Err(ParamError::new(
+                            "sim.encoder.counts_per_turn",
+                            format!(
+                                "joint '{}' is prismatic: give its resolution in \
+                                 sim.encoder.resolution_m (m)",
+                                joint_names[j]
+                            ),
+                        )
+                        .into())
+                    }
+                    (None, None) => 0.0,
+                },
+            };
+        }
         let point = |key: String, link: &str, offset: [f64; 3]| -> Result<LinkPoint, ParamError> {
             let (attach, pose) = model
                 .link_placement(link)
@@ -608,6 +758,9 @@ impl World {
             joint_profiles,
             live: Vec::new(),
             friction,
+            rippled: ripple.iter().any(|&a| a != 0.0),
+            ripple,
+            ripple_n: act.ripple.per_turn,
             arms: arm_nv
                 .iter()
                 .map(|&n| ArmForces {
@@ -632,6 +785,12 @@ impl World {
             window: None,
             values: vec![0.0; nv],
         };
+        let white = WhiteGen {
+            sigma: params.encoder.white_noise_rad,
+            seed: nz.seed,
+            rng: WhiteGen::rng(nz.seed),
+            values: vec![0.0; nv],
+        };
         let zeros = vec![0.0; nv];
         let mut world = World {
             eng,
@@ -642,6 +801,17 @@ impl World {
             q0,
             v: zeros.clone(),
             cmd: zeros.clone(),
+            act: zeros.clone(),
+            lagged: decay_full.iter().any(|&d| d > 0.0),
+            decay_half,
+            decay_full,
+            decay_mean,
+            decay_first,
+            act_first: zeros.clone(),
+            act_half: zeros.clone(),
+            act_full: zeros.clone(),
+            resolution,
+            white,
             qs: zeros.clone(),
             vs: zeros.clone(),
             acc: zeros.clone(),
@@ -665,12 +835,13 @@ impl World {
         Ok(world)
     }
 
-    /// Back to the initial positions at rest, `t = 0`, zero command, the noise generator
-    /// re-seeded, joint triggers un-latched and the world un-frozen.
+    /// Back to the initial positions at rest, `t = 0`, zero command and actuator output, the
+    /// noise generators re-seeded, joint triggers un-latched and the world un-frozen.
     pub fn reset(&mut self) {
         self.q.copy_from_slice(&self.q0);
         self.v.fill(0.0);
         self.cmd.fill(0.0);
+        self.act.fill(0.0);
         self.steps = 0;
         self.frozen = None;
         for t in self.eng.timings_mut() {
@@ -679,6 +850,8 @@ impl World {
         // Live wrenches belong to the run, not to the parameters.
         self.eng.live.clear();
         self.noise.reset();
+        self.white.reset();
+        self.white.draw();
         self.settle();
     }
 
@@ -773,19 +946,33 @@ impl World {
 
     /// Set the command, N·m, for every joint of every arm in model order. Rejects a wrong length
     /// or a non-finite value (keeping the previous command); clamps at the URDF effort limits
-    /// when `effort_saturation` is on. Held until the next call.
+    /// when `effort_saturation` is on. Held until the next call. An ideal actuator applies it
+    /// at once; a lagged one's output moves towards it from the next step on.
     pub fn set_command(&mut self, tau: &[f64]) -> Result<(), SimError> {
         self.check_vector("command", tau)?;
         let sat = self.params.effort_saturation;
         for ((c, t), lim) in self.cmd.iter_mut().zip(tau).zip(&self.effort) {
             *c = if sat { t.clamp(-lim, *lim) } else { *t };
         }
-        self.truth.applied_effort.copy_from_slice(&self.cmd);
+        for ((a, c), d) in self.act.iter_mut().zip(&self.cmd).zip(&self.decay_full) {
+            if *d == 0.0 {
+                *a = *c;
+            }
+        }
+        self.applied_truth();
         Ok(())
     }
 
+    /// `applied_effort = τ_a + τ_r(q)` at the current state.
+    fn applied_truth(&mut self) {
+        for (j, e) in self.truth.applied_effort.iter_mut().enumerate() {
+            *e = self.act[j] + self.eng.ripple(j, self.q[j]);
+        }
+    }
+
     /// Put the world in state `(q, v)` at the current time (for tests and tools); the noise is
-    /// not re-drawn and joint triggers are checked as after a step.
+    /// not re-drawn, the actuators' output is kept (it is not part of `(q, v)`) and joint
+    /// triggers are checked as after a step.
     pub fn set_state(&mut self, q: &[f64], v: &[f64]) -> Result<(), SimError> {
         self.check_vector("positions", q)?;
         self.check_vector("velocities", v)?;
@@ -843,7 +1030,14 @@ impl World {
         }
         std::mem::swap(&mut self.q, &mut self.q_new);
         std::mem::swap(&mut self.v, &mut self.v_new);
+        if self.lagged {
+            // Exact over the step with the command held (also where T < dt).
+            for ((a, c), d) in self.act.iter_mut().zip(&self.cmd).zip(&self.decay_full) {
+                *a = c + (*a - c) * d;
+            }
+        }
         self.steps += 1;
+        self.white.draw();
         self.settle();
         Ok(())
     }
@@ -853,8 +1047,23 @@ impl World {
     fn rk4(&mut self, t: f64, h: f64) {
         let n = self.q.len();
         let hh = 0.5 * h;
-        self.eng
-            .accel(t, &self.q, &self.v, &self.cmd, &mut self.acc);
+        // The lag's exact output at the stage times, the command held: τ_c + (τ_a − τ_c) e^{−s/T},
+        // except at the first stage, whose value makes RK4's weights (1/6, 4/6, 1/6) give the
+        // step's exact impulse `∫ τ_a ds`: `6 mean − 4 mid − end`. For T ≳ dt that differs from
+        // the sample at t by O((dt/T)⁴) (4th order kept); for T ≪ dt it tends to τ_c, where the
+        // sample τ_a(t) would miss a sixth of the step's torque on every command change.
+        let (a0, ah, af) = if self.lagged {
+            for j in 0..n {
+                let (c, e) = (self.cmd[j], self.act[j] - self.cmd[j]);
+                self.act_first[j] = c + e * self.decay_first[j];
+                self.act_half[j] = c + e * self.decay_half[j];
+                self.act_full[j] = c + e * self.decay_full[j];
+            }
+            (&self.act_first, &self.act_half, &self.act_full)
+        } else {
+            (&self.cmd, &self.cmd, &self.cmd)
+        };
+        self.eng.accel(t, &self.q, &self.v, a0, &mut self.acc);
         for i in 0..n {
             self.sum_q[i] = self.v[i];
             self.sum_v[i] = self.acc[i];
@@ -862,7 +1071,7 @@ impl World {
             self.vs[i] = self.v[i] + hh * self.acc[i];
         }
         self.eng
-            .accel(t + hh, &self.qs, &self.vs, &self.cmd, &mut self.acc);
+            .accel(t + hh, &self.qs, &self.vs, ah, &mut self.acc);
         for i in 0..n {
             self.sum_q[i] += 2.0 * self.vs[i];
             self.sum_v[i] += 2.0 * self.acc[i];
@@ -870,15 +1079,14 @@ impl World {
             self.vs[i] = self.v[i] + hh * self.acc[i];
         }
         self.eng
-            .accel(t + hh, &self.qs, &self.vs, &self.cmd, &mut self.acc);
+            .accel(t + hh, &self.qs, &self.vs, ah, &mut self.acc);
         for i in 0..n {
             self.sum_q[i] += 2.0 * self.vs[i];
             self.sum_v[i] += 2.0 * self.acc[i];
             self.qs[i] = self.q[i] + h * self.vs[i];
             self.vs[i] = self.v[i] + h * self.acc[i];
         }
-        self.eng
-            .accel(t + h, &self.qs, &self.vs, &self.cmd, &mut self.acc);
+        self.eng.accel(t + h, &self.qs, &self.vs, af, &mut self.acc);
         let h6 = h / 6.0;
         for i in 0..n {
             self.sum_q[i] += self.vs[i];
@@ -888,10 +1096,20 @@ impl World {
         }
     }
 
-    /// Semi-implicit Euler: `v' = v + h q̈(t, q, v)`, `q' = q + h v'`.
+    /// Semi-implicit Euler: `v' = v + h q̈(t, q, v)`, `q' = q + h v'` (a lagged actuator's
+    /// output taken as its exact mean over the step, so that the step's impulse is right for
+    /// any time constant).
     fn semi_implicit(&mut self, t: f64, h: f64) {
-        self.eng
-            .accel(t, &self.q, &self.v, &self.cmd, &mut self.acc);
+        let a0 = if self.lagged {
+            for j in 0..self.q.len() {
+                let c = self.cmd[j];
+                self.act_first[j] = c + (self.act[j] - c) * self.decay_mean[j];
+            }
+            &self.act_first
+        } else {
+            &self.cmd
+        };
+        self.eng.accel(t, &self.q, &self.v, a0, &mut self.acc);
         for i in 0..self.q.len() {
             self.v_new[i] = self.v[i] + h * self.acc[i];
             self.q_new[i] = self.q[i] + h * self.v_new[i];
@@ -911,13 +1129,11 @@ impl World {
         }
         self.update_truth(t);
         self.noise.update(t);
-        for ((m, q), n) in self
-            .measured
-            .iter_mut()
-            .zip(&self.q)
-            .zip(&self.noise.values)
-        {
-            *m = q + n;
+        // q_meas = Q(q + w) + n_held (the encoder counts the jittered position; the paper's
+        // held noise is on the reading).
+        for j in 0..self.q.len() {
+            self.measured[j] = quantize(self.q[j] + self.white.values[j], self.resolution[j])
+                + self.noise.values[j];
         }
     }
 
@@ -926,8 +1142,8 @@ impl World {
         eng.wrenches(t, &self.q, &self.v);
         let truth = &mut self.truth;
         truth.time = t;
-        truth.applied_effort.copy_from_slice(&self.cmd);
         for j in 0..self.q.len() {
+            truth.applied_effort[j] = self.act[j] + eng.ripple(j, self.q[j]);
             truth.friction_torque[j] = eng.friction.torque(j, self.v[j]);
         }
         for (i, chain) in eng.model.chains.iter().enumerate() {
@@ -1000,7 +1216,8 @@ impl World {
         &self.v
     }
 
-    /// What the encoders report: the true positions plus the held noise.
+    /// What the encoders report: the true positions through the encoder model (white noise,
+    /// quantization: [`crate::sim::Encoder`]) plus the held noise.
     pub fn measured_positions(&self) -> &[f64] {
         &self.measured
     }
@@ -1013,6 +1230,12 @@ impl World {
     /// The held command after saturation.
     pub fn command(&self) -> &[f64] {
         &self.cmd
+    }
+
+    /// The actuators' output `τ_a` before ripple, N·m (the held command where the actuator is
+    /// ideal).
+    pub fn actuator_torque(&self) -> &[f64] {
+        &self.act
     }
 
     pub fn truth(&self) -> &GroundTruth {
