@@ -469,7 +469,9 @@ async fn serve(node: &mut RosNode, cfg: SimConfig, given: &[&str]) -> Result<(),
     {
         params.locked_joints.insert(name, q);
     }
-    let world = World::new(model.clone(), params).map_err(|e| e.to_string())?;
+    // The robot description's model, or the plant's own URDF (`sim.plant_urdf`) with its arms.
+    let plant = smcspo_core::sim::plant_model(&model, &params).map_err(|e| e.to_string())?;
+    let world = World::new(plant, params).map_err(|e| e.to_string())?;
     // The robot's own controller, on the model the world integrates (its locked joints set),
     // following the motion our controller follows in this preset.
     let plant =

@@ -547,3 +547,43 @@ fn encoders_quantize_and_add_white_noise_to_the_measured_positions_only() {
     b.set_state(&q, &v).unwrap();
     assert_eq!(b.measured_positions(), before.as_slice());
 }
+
+/// The overlay params/plants/plant_error.yaml on case I: the world integrates the plant's
+/// URDF with friction while the controller keeps the model; the true external torque stays
+/// zero (nothing touches the arms) and the estimate shows the plant error, far above what the
+/// same run on the exact plant shows.
+#[test]
+fn the_plant_error_overlay_shows_in_the_estimate_not_in_the_truth() {
+    use smcspo_core::closed_loop::{build, run, LoopOptions};
+    let overlay = root().join("params/plants/plant_error.yaml");
+    let exact = smcspo_core::scenario::setup("I", None, None).unwrap();
+    let setup = smcspo_core::scenario::setup("I", None, Some(&overlay)).unwrap();
+    assert_eq!(
+        setup.sim.plant_urdf.as_deref(),
+        Some(std::path::Path::new("urdf/dual_arm_plant_error.urdf"))
+    );
+    assert_eq!(setup.sim.friction.viscous, PerJoint::Scalar(0.05));
+    let opts = LoopOptions {
+        noise: Some(false),
+        duration_s: Some(3.0),
+        ..Default::default()
+    };
+    let (world, ctl) = build(&setup, &opts).unwrap();
+    let hand = |m: &Model| m.chains[0].bodies[2].mass;
+    assert!((hand(world.model()) - (1.1 * 0.343085 + 0.1)).abs() < 1e-9);
+    assert_eq!(hand(ctl.model()), 0.343085);
+    let peak = |s: &smcspo_core::scenario::Setup| {
+        let r = run(s, &opts).unwrap();
+        let mut peak = 0.0f64;
+        for x in r.samples.iter().filter(|x| x.t >= 1.0) {
+            assert!(x.tau_ext_true.iter().all(|&t| t == 0.0));
+            peak = x.tau_ext_est.iter().fold(peak, |p, t| p.max(t.abs()));
+        }
+        peak
+    };
+    let (p_exact, p_plant) = (peak(&exact), peak(&setup));
+    assert!(
+        p_plant > 0.05 && p_plant > 5.0 * p_exact,
+        "peak |τ̂_ext| after 1 s: {p_plant} N m on the plant, {p_exact} N m on the model"
+    );
+}
