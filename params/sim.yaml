@@ -68,9 +68,9 @@ sim:
   #   - {joint: left_joint_3, torque: 0.4, start: {time_s: 3.0}, ramp_s: 0.2, duration_s: 2.0}
   joint_torques: []
   # Actuator dynamics between the saturated command and the joint (a plant that is not the
-  # model: docs/plants.md). First-order lag dtau_a/dt = (sat(tau_cmd) - tau_a)/T, integrated
-  # exactly with the command held over each step (stable for any T, even below dt); T = 0: the
-  # command acts at once. Then ripple tau_r = amplitude*sin(per_turn*q) is added (absolute N m;
+  # model: docs/plants.md). First-order lag dtau_a/dt = (sat(tau_cmd) - tau_a)/T, solved
+  # exactly with the command held over each step (stable for any T, even below dt; RK4 gets the
+  # step's exact impulse); T = 0: the command acts at once. Then ripple tau_r = amplitude*sin(per_turn*q) is added (absolute N m;
   # per_turn periods per joint revolution, e.g. 6 for 6 pole pairs; revolute joints only). The
   # torque that acts, tau_a + tau_r, is the truth's applied_effort and joint_states.effort.
   # Per joint: a scalar, one value per joint of an arm, or one per joint (model order).

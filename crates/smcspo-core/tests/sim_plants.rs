@@ -204,9 +204,9 @@ fn plant_urdf_refusals() {
     let e = plant_err(&p);
     assert!(
         e.starts_with(&format!(
-            "sim.plant_urdf: cannot read {}",
+            "sim.plant_urdf: {}: cannot read: ",
             missing.display()
-        )) || (e.starts_with("sim.plant_urdf: ") && e.contains(&missing.display().to_string())),
+        )),
         "{e}"
     );
     // Joints that differ: a renamed joint, a missing tip link, a joint of another kind.

@@ -70,8 +70,10 @@ impl Default for SimParams {
 /// `τ̇_a = (sat(τ_cmd) − τ_a) / T_j` (a first-order lag; `T_j = 0`: `τ_a = sat(τ_cmd)`), and the
 /// torque that acts `τ_a + A_j sin(n q_j)` (torque ripple of a motor with `n` periods per
 /// joint revolution: cogging, commutation). With the command held over a step the lag is
-/// integrated exactly, `τ_a(t + s) = τ_cmd + (τ_a(t) − τ_cmd) e^{−s/T}`, and RK4 samples it at
-/// its stage times (stable for any `T`, even below `dt`).
+/// solved exactly, `τ_a(t + s) = τ_cmd + (τ_a(t) − τ_cmd) e^{−s/T}` (stable for any `T`, even
+/// below `dt`); RK4 takes it at its stage times, the first stage's value chosen so that the
+/// step's impulse `∫ τ_a ds` is exact (`docs/plants.md`). A `T` so small that `e^{−dt/T}`
+/// underflows (below `dt/745`) is ideal.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Actuator {
