@@ -915,3 +915,42 @@ pub fn record(
     }
     Ok(rec)
 }
+
+/// How to get the data.
+pub struct Excitation {
+    pub duration_s: f64,
+    pub amplitude_rad: f64,
+    /// The sim YAML's noise, or not.
+    pub noise: Option<bool>,
+}
+
+/// Run the excitation on the setup's simulated plant (contact, external forces and joint
+/// disturbances off: identification wants free motion, `τ_ext = 0`) under the setup's own
+/// controller, holding where it starts and following the multi-sine.
+pub fn excite(setup: &crate::scenario::Setup, ex: &Excitation) -> Result<(Recording, Vec<String>), String> {
+    let mut setup = setup.clone();
+    let mut notes = Vec::new();
+    if setup.sim.contact.enabled {
+        notes.push("contact disabled for the excitation".to_string());
+    }
+    if !setup.sim.external.is_empty() || !setup.sim.joint_torques.is_empty() {
+        notes.push("external forces and joint disturbances removed for the excitation".into());
+    }
+    setup.sim.contact.enabled = false;
+    setup.sim.external.clear();
+    setup.sim.joint_torques.clear();
+    // The controller as the user configured it, minus what is to be found.
+    setup.control.friction = Default::default();
+    setup.control.payload.clear();
+    setup.control.reference.clear();
+    let opts = crate::closed_loop::LoopOptions {
+        noise: ex.noise,
+        ..Default::default()
+    };
+    let (mut world, mut ctl) = crate::closed_loop::build(&setup, &opts)?;
+    let q0 = world.positions().to_vec();
+    let traj = excitation(&setup.model, &q0, ex.duration_s, ex.amplitude_rad);
+    let steps = ((1e-3 / world.dt()).round() as usize).max(1);
+    let rec = record(&mut world, &mut ctl, &traj, ex.duration_s, steps)?;
+    Ok((rec, notes))
+}

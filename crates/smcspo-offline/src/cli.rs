@@ -103,6 +103,10 @@ enum Command {
         /// A YAML file with any of the sections sim:, control:, scenario: replacing the defaults.
         #[arg(long)]
         params: Option<PathBuf>,
+        /// A control: YAML whose friction: and payload: replace those in use (what `smcspo
+        /// identify` writes; the controller node's `compensation_file`).
+        #[arg(long)]
+        compensation: Option<PathBuf>,
         #[arg(long, value_enum)]
         estimator: Option<EstimatorArg>,
         #[arg(long, value_enum)]
@@ -253,6 +257,7 @@ fn run(cmd: Command) -> Result<(), String> {
             scenario: name,
             robot,
             params,
+            compensation,
             estimator,
             decoupling,
             noise,
@@ -271,7 +276,14 @@ fn run(cmd: Command) -> Result<(), String> {
             opts.plant = plant_controller.map(PlantArg::kind);
             opts.plant_bandwidth_hz = plant_bandwidth;
             let robot = robot.robot()?;
-            let setup = scenario::setup(&name, robot.as_ref(), params.as_deref())?;
+            let mut setup = scenario::setup(&name, robot.as_ref(), params.as_deref())?;
+            if let Some(path) = &compensation {
+                let c: smcspo_core::control::ControlParams =
+                    smcspo_core::params::load_section(path, "control")
+                        .map_err(|e| e.to_string())?;
+                setup.control.friction = c.friction;
+                setup.control.payload = c.payload;
+            }
             let run = closed_loop::run(&setup, &opts)?;
             let dir = out.unwrap_or_else(|| {
                 PathBuf::from(format!(
@@ -339,12 +351,12 @@ fn run(cmd: Command) -> Result<(), String> {
                     (rec, Vec::new(), path.display().to_string())
                 }
                 None => {
-                    let ex = identify_cmd::Excitation {
+                    let ex = smcspo_core::identify::Excitation {
                         duration_s: duration,
                         amplitude_rad: amplitude,
                         noise: noise.map(|n| matches!(n, OnOff::On)),
                     };
-                    let (rec, notes) = identify_cmd::excite(&setup, &ex)?;
+                    let (rec, notes) = smcspo_core::identify::excite(&setup, &ex)?;
                     let src = format!(
                         "{duration} s multi-sine of ±{amplitude} rad on {}{}",
                         setup.name,
