@@ -78,16 +78,19 @@ impl Partial {
             qd_true: tr.velocity,
             q_est: e.position,
             qd_est: e.velocity,
+            external_active: force_acts(&wrench_true, self.tau_true.as_deref().unwrap_or(&[])),
             tau_ext_true: self.tau_true.unwrap_or_default(),
             tau_ext_est: self.tau_est.unwrap_or_else(|| vec![0.0; n]),
             effort: tr.effort,
-            external_active: force_acts(&wrench_true),
             wrench_true,
             wrench_est: self
                 .wrench_est
                 .into_iter()
                 .map(Option::unwrap_or_default)
                 .collect(),
+            // No topic carries the perturbation: not recorded.
+            psi_est: Vec::new(),
+            psi_true: Vec::new(),
         }
     }
 }

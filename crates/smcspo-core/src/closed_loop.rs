@@ -95,18 +95,24 @@ pub fn sample(world: &World, out: &ControlOutput, q_meas: &[f64]) -> Sample {
         tau_ext_true: truth.external_torque.clone(),
         tau_ext_est: out.tau_ext.clone(),
         effort: out.effort.clone(),
-        external_active: force_acts(&wrench_true),
+        external_active: force_acts(&wrench_true, &truth.external_torque),
         wrench_true,
         wrench_est: out.wrench.clone(),
+        psi_est: out.psi_hat.clone(),
+        // Needs the next interval's velocity: filled by `finish`.
+        psi_true: Vec::new(),
     }
 }
 
-/// A force acts when a true wrench is not zero: the test the DDS monitor makes from the
-/// ground-truth topics too, so that both records agree.
-pub fn force_acts(wrench_true: &[Wrench<LinkFrame>]) -> bool {
+/// A force acts when a true end-effector wrench or a true external joint torque is not zero:
+/// the test the DDS monitor makes from the ground-truth topics too, so that both records agree.
+/// The joint torque catches what the hand's wrench does not: wrenches on inner links and the
+/// joint-torque disturbances (`sim.joint_torques`, for which the truth sets no flag).
+pub fn force_acts(wrench_true: &[Wrench<LinkFrame>], tau_ext_true: &[f64]) -> bool {
     wrench_true
         .iter()
         .any(|w| w.force.iter().chain(w.torque.iter()).any(|x| *x != 0.0))
+        || tau_ext_true.iter().any(|x| *x != 0.0)
 }
 
 /// The measured state the simulator's loop publishes, kept for the controller.
@@ -283,9 +289,10 @@ fn finish(
     sup: &Supervisor,
     sim: &SimLoop,
     axes: Vec<Axes>,
-    samples: Vec<Sample>,
+    mut samples: Vec<Sample>,
     mode: String,
 ) -> Run {
+    crate::perturbation::fill_true_perturbation(&mut samples, sup.controller());
     let p = sup.controller().params();
     let mut meta = RunMeta::new(
         &setup.name,

@@ -14,8 +14,8 @@
 //!   means, stale input, the simulator's loop), time given as arguments;
 //! - [`joints`]: named joint samples and commands mapped onto the model's joint order;
 //! - [`params`], [`scenario`]: parameter files and the paper's cases as presets;
-//! - [`record`], [`metrics`], [`closed_loop`]: a run recorded, judged against the ground
-//!   truth, and the closed loop in one process.
+//! - [`record`], [`perturbation`], [`metrics`], [`closed_loop`]: a run recorded (with its true
+//!   perturbation), judged against the ground truth, and the closed loop in one process.
 //!
 //! Nothing here knows of ROS, DDS, an async runtime, plots or a command line.
 
@@ -27,6 +27,7 @@ pub mod joints;
 pub mod metrics;
 pub mod model;
 pub mod params;
+pub mod perturbation;
 pub mod record;
 pub mod reference;
 pub mod scenario;

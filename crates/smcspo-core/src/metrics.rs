@@ -81,6 +81,24 @@ pub struct Metrics {
     /// [`RunMeta::mode`](super::record::RunMeta::mode): `control`, or `observe/<the robot's
     /// own controller>`.
     pub mode: String,
+    /// False force (N): maximum over arms of the norm of the estimated end-effector force
+    /// (`wrench_est`'s force part) over the window samples where no external force, contact or
+    /// joint disturbance acts (`external_active` unset), wherever they are in the run: also
+    /// between and after forces, so it includes the estimate's decay once a force is gone;
+    /// `null` if the run has no arm or no such sample.
+    pub free_peak_wrench_n: Option<f64>,
+    /// RMS over joints and window samples of the perturbation error `psi_est − psi_true`
+    /// (rad/s², eq 22 against eq 30's ψ, [`crate::perturbation`]), over the samples that carry
+    /// both; `null` if none does (the perturbation was not recorded).
+    pub psi_rmse: Option<f64>,
+    /// `psi_rmse` divided by the peak `|psi_true|` over joints and those samples; `null` if that
+    /// peak is below [`NO_FORCE_EPS`] or nothing was recorded.
+    pub psi_nrmse: Option<f64>,
+    /// Lag (s) of `psi_est` behind the true perturbation: the shift minimising the RMS of
+    /// `psi_est(t + lag) − psi_true(t)`, searched as [`Metrics::lag_s`] is, plus half a sample
+    /// period: `psi_true` at `t_k` is the mean over `[t_{k−1}, t_k]`, i.e. ψ at `t_k − Δt/2`, so
+    /// the shift found is the lag behind ψ less Δt/2 (resolution ±Δt/2); `null` as `psi_nrmse`.
+    pub psi_lag_s: Option<f64>,
 }
 
 impl Metrics {
@@ -163,6 +181,31 @@ pub fn compute_metrics(run: &Run) -> Result<Metrics, MetricsError> {
         (Some(rmse), nrmse)
     };
 
+    // The perturbation, where recorded.
+    let (mut psi_sq, mut psi_peak, mut psi_n) = (0.0, 0.0, 0usize);
+    for s in win.iter().filter(|s| has_psi(s)) {
+        for j in 0..nj {
+            let d = s.psi_est[j] - s.psi_true[j];
+            psi_sq += d * d;
+            psi_peak = nan_max(psi_peak, s.psi_true[j].abs());
+        }
+        psi_n += nj;
+    }
+    let psi_rmse = (psi_n > 0).then(|| (psi_sq / psi_n as f64).sqrt());
+    let psi_judged = psi_n > 0 && is_force(psi_peak);
+    let psi_nrmse = psi_rmse.filter(|_| psi_judged).map(|r| r / psi_peak);
+    let psi_lag_s = if psi_judged {
+        best_shift(
+            run,
+            start,
+            |s| (!s.psi_est.is_empty()).then_some(&s.psi_est[..]),
+            |s| (!s.psi_true.is_empty()).then_some(&s.psi_true[..]),
+        )
+        .map(|(k, dt)| (k as f64 + 0.5) * dt)
+    } else {
+        None
+    };
+
     // False perturbation before the first external force.
     let free_end = win.iter().position(|s| s.external_active).unwrap_or(n_w);
     let free_peak = (free_end > 0).then(|| {
@@ -192,12 +235,55 @@ pub fn compute_metrics(run: &Run) -> Result<Metrics, MetricsError> {
             None
         },
         free_peak_nm: free_peak,
+        free_peak_wrench_n: free_peak_wrench(run, win),
+        psi_rmse,
+        psi_nrmse,
+        psi_lag_s,
     })
+}
+
+/// [`Metrics::free_peak_wrench_n`].
+fn free_peak_wrench(run: &Run, win: &[crate::record::Sample]) -> Option<f64> {
+    if run.n_arms() == 0 {
+        return None;
+    }
+    win.iter()
+        .filter(|s| !s.external_active)
+        .map(|s| {
+            s.wrench_est.iter().fold(0.0, |acc, w| {
+                nan_max(acc, w.force.iter().map(|x| x * x).sum::<f64>().sqrt())
+            })
+        })
+        .reduce(nan_max)
+}
+
+/// Whether sample `s` carries both perturbations.
+fn has_psi(s: &crate::record::Sample) -> bool {
+    !s.psi_est.is_empty() && !s.psi_true.is_empty()
 }
 
 /// Lag search of [`Metrics::lag_s`]; `start` is the first window index. `None` if every
 /// candidate RMS is non-finite.
 fn estimate_lag(run: &Run, start: usize) -> Option<f64> {
+    best_shift(
+        run,
+        start,
+        |s| Some(&s.tau_ext_est[..]),
+        |s| Some(&s.tau_ext_true[..]),
+    )
+    .map(|(k, dt)| k as f64 * dt)
+}
+
+/// The shift `k` (samples, with the sample period) in `0..=MAX_LAG_S / dt` (at most half the
+/// window) minimising the RMS over joints of `est(s[i + k]) − tru(s[i])` for window indices `i`,
+/// over the pairs where both are given; ties go to the smaller shift. `None` if every candidate
+/// RMS is non-finite.
+fn best_shift<'a>(
+    run: &'a Run,
+    start: usize,
+    est: impl Fn(&'a crate::record::Sample) -> Option<&'a [f64]>,
+    tru: impl Fn(&'a crate::record::Sample) -> Option<&'a [f64]>,
+) -> Option<(usize, f64)> {
     let s = &run.samples;
     let n = s.len();
     let n_w = n - start;
@@ -214,20 +300,23 @@ fn estimate_lag(run: &Run, start: usize) -> Option<f64> {
     let nj = run.n_joints();
     let mut best: Option<(usize, f64)> = None;
     for k in 0..=max_shift {
-        let mut sq = 0.0;
+        let (mut sq, mut count) = (0.0, 0usize);
         for i in start..n - k {
-            let (est, tru) = (&s[i + k].tau_ext_est, &s[i].tau_ext_true);
+            let (Some(e), Some(t)) = (est(&s[i + k]), tru(&s[i])) else {
+                continue;
+            };
             for j in 0..nj {
-                let d = est[j] - tru[j];
+                let d = e[j] - t[j];
                 sq += d * d;
             }
+            count += nj;
         }
-        let rms = (sq / ((n_w - k) * nj) as f64).sqrt();
+        let rms = (sq / count as f64).sqrt();
         if rms.is_finite() && best.is_none_or(|(_, b)| rms < b) {
             best = Some((k, rms));
         }
     }
-    best.map(|(k, _)| k as f64 * dt)
+    best.map(|(k, _)| (k, dt))
 }
 
 #[cfg(test)]
@@ -324,6 +413,63 @@ mod tests {
     }
 
     #[test]
+    fn perturbation_metrics_and_half_sample_lag() {
+        // ψ(t) a pulse; the recorded true ψ at t_k its mean over [t_k − dt, t_k], the estimate
+        // ψ delayed by 37.5 ms: found as a 37-sample shift plus the half sample.
+        let psi = |t: f64| 3.0 * (-((t - 2.0) / 0.2).powi(2)).exp() - 9.81;
+        let mean = |t: f64| {
+            (0..100)
+                .map(|i| psi(t - DT * (i as f64 + 0.5) / 100.0))
+                .sum::<f64>()
+                / 100.0
+        };
+        let run = synthetic_run(4000, DT, 2, 1, |t, s| {
+            s.psi_est = vec![psi(t - 0.0375), -psi(t - 0.0375)];
+            if t > 0.0 {
+                s.psi_true = vec![mean(t), -mean(t)];
+            }
+        });
+        let m = compute_metrics(&run).unwrap();
+        assert!((m.psi_lag_s.unwrap() - 0.0375).abs() < 1e-9, "{m:?}");
+        let peak = 9.81; // |ψ| is largest away from the pulse (the pulse lowers it)
+        let sq: f64 = run.samples[1000..]
+            .iter()
+            .map(|s| (s.psi_est[0] - s.psi_true[0]).powi(2))
+            .sum();
+        let rmse = (sq / 3000.0).sqrt();
+        assert!((m.psi_rmse.unwrap() - rmse).abs() < 1e-12);
+        assert!((m.psi_nrmse.unwrap() - rmse / peak).abs() < 1e-6);
+        // Not recorded: null.
+        let bare = synthetic_run(1500, DT, 1, 1, |_, _| {});
+        let m = compute_metrics(&bare).unwrap();
+        assert_eq!((m.psi_rmse, m.psi_nrmse, m.psi_lag_s), (None, None, None));
+    }
+
+    #[test]
+    fn free_peak_force_skips_forces_and_the_settle_window() {
+        let run = synthetic_run(5000, DT, 1, 2, |t, s| {
+            s.external_active = (2.0..3.0).contains(&t);
+            let f = if t < 1.0 {
+                50.0 // start-up, excluded
+            } else if s.external_active {
+                10.0
+            } else if t > 3.0 && t < 3.05 {
+                0.7 // the estimate's decay once the force is gone: counted
+            } else {
+                0.1
+            };
+            s.wrench_est = vec![
+                Wrench::from_arrays([0.6 * f, 0.0, 0.8 * f], [0.0, 5.0, 0.0]),
+                Wrench::ZERO,
+            ];
+        });
+        let m = compute_metrics(&run).unwrap();
+        assert!((m.free_peak_wrench_n.unwrap() - 0.7).abs() < 1e-12, "{m:?}");
+        let no_arm = synthetic_run(1500, DT, 1, 0, |_, _| {});
+        assert_eq!(compute_metrics(&no_arm).unwrap().free_peak_wrench_n, None);
+    }
+
+    #[test]
     fn json_keys_in_order() {
         let run = synthetic_run(1500, DT, 1, 1, |_, _| {});
         let json = compute_metrics(&run).unwrap().to_json();
@@ -348,7 +494,11 @@ mod tests {
                 "wrench_nrmse",
                 "lag_s",
                 "free_peak_nm",
-                "mode"
+                "mode",
+                "free_peak_wrench_n",
+                "psi_rmse",
+                "psi_nrmse",
+                "psi_lag_s"
             ]
         );
     }

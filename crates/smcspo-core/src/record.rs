@@ -74,8 +74,17 @@ pub struct Sample {
     pub wrench_true: Vec<Wrench<LinkFrame>>,
     /// Estimated end-effector wrench per arm (end-effector frame).
     pub wrench_est: Vec<Wrench<LinkFrame>>,
-    /// Whether any true external force or contact acts at this cycle.
+    /// Whether any true external force or contact acts at this cycle: a non-zero true wrench on
+    /// an end effector or a non-zero true external joint torque (which also catches wrenches on
+    /// inner links and joint-torque disturbances, for which the simulator sets no flag).
     pub external_active: bool,
+    /// Perturbation estimate ψ̂ per joint (rad/s², eq 22); empty when not recorded (the DDS
+    /// monitor has no topic for it).
+    pub psi_est: Vec<f64>,
+    /// True perturbation ψ per joint (rad/s²): what the observer would estimate with perfect
+    /// knowledge, `θ̈ − α3 ū` (eq 30), as the mean over the control interval ending at `t`
+    /// ([`crate::perturbation`]); empty when unknown (the first sample, the DDS monitor).
+    pub psi_true: Vec<f64>,
 }
 
 /// Description of a run, carried into the metrics, tables and plot titles.
@@ -196,6 +205,13 @@ impl Run {
                     )));
                 }
             }
+            for (field, len) in [("psi_est", s.psi_est.len()), ("psi_true", s.psi_true.len())] {
+                if len != 0 && len != nj {
+                    return Err(MetricsError::Shape(format!(
+                        "sample {i}: {field} has {len} entries, expected {nj} (joints) or none"
+                    )));
+                }
+            }
             for (field, len) in [
                 ("wrench_true", s.wrench_true.len()),
                 ("wrench_est", s.wrench_est.len()),
@@ -230,7 +246,7 @@ pub mod testing {
     use super::*;
 
     /// A run of `n` samples at period `dt` (t = i·dt), `nj` joints and `na` arms, all signals
-    /// zero, then edited by `fill(t, sample)`.
+    /// zero (the perturbation not recorded), then edited by `fill(t, sample)`.
     pub fn synthetic_run(
         n: usize,
         dt: f64,
@@ -265,6 +281,8 @@ pub mod testing {
                 wrench_true: vec![Wrench::ZERO; na],
                 wrench_est: vec![Wrench::ZERO; na],
                 external_active: false,
+                psi_est: Vec::new(),
+                psi_true: Vec::new(),
             };
             fill(t, &mut s);
             run.samples.push(s);

@@ -145,9 +145,9 @@ fn runs_are_reproducible() {
     );
 }
 
-/// Regression gate beside the targets: every metric of every run of `docs/metrics.md` (the 32
-/// runs of `smcspo table`) within `FACTOR` of the figure recorded there, so that a several-fold
-/// regression fails while it is still under target. The table is regenerated when a change
+/// Regression gate beside the targets: every metric of every run of `docs/metrics.md` (the 8
+/// runs per case of `smcspo table`, both of its tables) within `FACTOR` of the figure recorded
+/// there, so that a several-fold regression fails while it is still under target. The table is regenerated when a change
 /// moves the figures on purpose (`target/release/smcspo table --out docs/metrics.md`), and
 /// the change says why.
 #[test]
@@ -162,12 +162,30 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
         (s != "—").then(|| s.parse::<f64>().unwrap_or(f64::NAN))
     };
     let mut checked = 0;
-    for line in text
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| scenario"))
-    {
+    // The rows of each table: the lines after its header and separator, up to the first line
+    // that is not a row.
+    let rows = |header: &str| -> Vec<&str> {
+        let mut lines = text.lines().skip_while(|l| !l.starts_with(header));
+        assert!(
+            lines.next().is_some(),
+            "no table {header} in docs/metrics.md"
+        );
+        lines.skip(1).take_while(|l| l.starts_with("| ")).collect()
+    };
+    let main = rows("| scenario | estimator | decoupling | noise | duration (s) |");
+    let psi = rows("| scenario | estimator | decoupling | noise | ψ RMSE");
+    assert_eq!(main.len(), 8 * Case::ALL.len());
+    assert_eq!(psi.len(), main.len());
+    for (line, psi_line) in main.into_iter().zip(psi) {
         let c: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
         assert_eq!(c.len(), 13, "{line}");
+        let p: Vec<&str> = psi_line
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        assert_eq!(p.len(), 8, "{psi_line}");
+        assert_eq!(c[..4], p[..4], "the two tables' rows in the same order");
         let case: Case = c[0].parse().unwrap();
         let est = match c[1] {
             "spo" => SPO,
@@ -189,6 +207,10 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             m.wrench_nrmse,
             m.lag_s,
             m.free_peak_nm,
+            m.psi_rmse,
+            m.psi_nrmse,
+            m.psi_lag_s,
+            m.free_peak_wrench_n,
         ];
         let names = [
             "tracking RMS",
@@ -199,9 +221,14 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             "force NRMSE",
             "lag",
             "free peak",
+            "psi RMSE",
+            "psi NRMSE",
+            "psi lag",
+            "free peak force",
         ];
+        let recorded_cells: Vec<&str> = c[5..].iter().chain(&p[4..]).copied().collect();
         for (k, (got, name)) in now.iter().zip(names).enumerate() {
-            let recorded = cell(c[5 + k]);
+            let recorded = cell(recorded_cells[k]);
             assert_eq!(got.is_some(), recorded.is_some(), "{line}: {name}");
             if let (Some(g), Some(r)) = (got, recorded) {
                 assert!(
@@ -215,5 +242,5 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             }
         }
     }
-    assert!(checked >= 200, "{checked} figures checked");
+    assert!(checked >= 350, "{checked} figures checked");
 }

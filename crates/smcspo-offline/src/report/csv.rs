@@ -6,7 +6,10 @@
 //! `<joint>_tau_ext_true_nm`, `<joint>_tau_ext_est_nm`, `<joint>_effort_nm`,
 //! `<arm>_force_{x,y,z}_true_n`, `<arm>_torque_{x,y,z}_true_nm`, `<arm>_force_{x,y,z}_est_n`,
 //! `<arm>_torque_{x,y,z}_est_nm` (the wrench the environment exerts on the end effector, at its
-//! origin, in the end-effector frame), `external_active` (0 or 1).
+//! origin, in the end-effector frame), `external_active` (0 or 1), then, when the run recorded
+//! the perturbation, `<joint>_psi_est_rad_s2` (ψ̂, eq 22) and `<joint>_psi_true_rad_s2` (the
+//! true ψ = θ̈ − α3 ū of eq 30, [`smcspo_core::perturbation`]); a sample without one (the
+//! first sample has no interval for the true ψ) leaves its cells empty.
 //!
 //! Names are sanitised to `[A-Za-z0-9_]`. Numbers are written in their shortest round-trip form
 //! (exponent notation outside `1e-4 <= |x| < 1e15`), so the file reproduces the run exactly.
@@ -33,6 +36,20 @@ const JOINT_COLUMNS: [JointColumn; 10] = [
     ("tau_ext_est_nm", |s| &s.tau_ext_est),
     ("effort_nm", |s| &s.effort),
 ];
+
+/// Per-joint perturbation column groups, written when the run recorded them; a sample without
+/// one leaves its cells empty.
+const PSI_COLUMNS: [JointColumn; 2] = [
+    ("psi_est_rad_s2", |s| &s.psi_est),
+    ("psi_true_rad_s2", |s| &s.psi_true),
+];
+
+/// Whether any sample of `run` carries a perturbation.
+fn has_psi(run: &Run) -> bool {
+    run.samples
+        .iter()
+        .any(|s| !s.psi_est.is_empty() || !s.psi_true.is_empty())
+}
 
 /// Per-arm wrench column groups: true then estimated.
 type ArmColumn = (&'static str, fn(&Sample) -> &[Wrench<LinkFrame>]);
@@ -70,6 +87,11 @@ pub fn csv_header(run: &Run) -> Vec<String> {
         }
     }
     cols.push("external_active".into());
+    if has_psi(run) {
+        for (suffix, _) in PSI_COLUMNS {
+            cols.extend(joints.iter().map(|j| format!("{j}_{suffix}")));
+        }
+    }
     cols
 }
 
@@ -92,6 +114,8 @@ pub fn write_csv_to<W: Write>(run: &Run, mut w: W) -> Result<(), CsvWriteError> 
     w.write_all(csv_header(run).join(",").as_bytes())
         .map_err(io)?;
     w.write_all(b"\n").map_err(io)?;
+    let psi = has_psi(run);
+    let nj = run.n_joints();
     for s in &run.samples {
         write_num(&mut w, s.t).map_err(io)?;
         for (_, get) in JOINT_COLUMNS {
@@ -108,8 +132,20 @@ pub fn write_csv_to<W: Write>(run: &Run, mut w: W) -> Result<(), CsvWriteError> 
                 }
             }
         }
-        w.write_all(if s.external_active { b",1\n" } else { b",0\n" })
+        w.write_all(if s.external_active { b",1" } else { b",0" })
             .map_err(io)?;
+        if psi {
+            for (_, get) in PSI_COLUMNS {
+                let v = get(s);
+                for j in 0..nj {
+                    w.write_all(b",").map_err(io)?;
+                    if let Some(&x) = v.get(j) {
+                        write_num(&mut w, x).map_err(io)?;
+                    }
+                }
+            }
+        }
+        w.write_all(b"\n").map_err(io)?;
     }
     w.flush().map_err(io)
 }
@@ -181,6 +217,33 @@ mod tests {
         assert_eq!(r[col("arm0_force_x_est_n")], 1.25);
         assert_eq!(r[col("external_active")], 1.0);
         assert_eq!(rows[0][col("external_active")], 0.0);
+    }
+
+    #[test]
+    fn perturbation_columns_when_recorded() {
+        let run = synthetic_run(3, 1e-3, 2, 1, |t, s| {
+            s.psi_est = vec![t, -2.5];
+            if t > 0.0 {
+                s.psi_true = vec![1.0 / 3.0, 7e-9];
+            }
+        });
+        let mut buf = Vec::new();
+        write_csv_to(&run, &mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header.len(), 1 + 10 * 2 + 12 + 1 + 2 * 2);
+        assert_eq!(header[34], "arm0_joint0_psi_est_rad_s2");
+        assert_eq!(header[37], "arm0_joint1_psi_true_rad_s2");
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        // The first sample has no true ψ: empty cells, the estimate written.
+        assert_eq!(rows[0].len(), header.len());
+        assert_eq!(&rows[0][34..], ["0", "-2.5", "", ""]);
+        assert_eq!(rows[2][36].parse::<f64>().unwrap(), 1.0 / 3.0);
+        assert_eq!(rows[2][37].parse::<f64>().unwrap(), 7e-9);
+        // Not recorded: no columns.
+        let bare = synthetic_run(2, 1e-3, 2, 1, |_, _| {});
+        assert_eq!(csv_header(&bare).len(), 1 + 10 * 2 + 12 + 1);
     }
 
     #[test]

@@ -245,6 +245,9 @@ fn draw_panel<'a>(
 /// * `trajectory.png`: reference and real (true) position per joint, deg;
 /// * `tracking_error.png`: tracking error `q_ref - q_true` per joint, deg;
 /// * `torque.png`: estimated vs true external joint torque per joint, N·m;
+/// * `perturbation.png` (only if the run recorded it): estimated perturbation ψ̂ vs the true
+///   ψ = θ̈ − α3 ū per joint, deg/s², as the paper's Figs 6, 10, 12 and 15 (their plots did not
+///   survive; the text says estimated against real perturbation over time);
 /// * `wrench.png` (only if the run has arms): estimated vs true end-effector force (N) and
 ///   torque (N·m), end-effector frame, one row per component that some arm resolves
 ///   ([`Run::arm_axes`]: fx, fz and τy for a planar arm), one column per arm.
@@ -341,6 +344,28 @@ pub fn write_plots(run: &Run, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         }),
     )?;
 
+    // The paper's Figs 6, 10, 12 and 15: estimated against real perturbation, over time.
+    if samples
+        .iter()
+        .any(|s| !s.psi_est.is_empty() || !s.psi_true.is_empty())
+    {
+        let at = |v: &[f64], j: usize| v.get(j).map_or(f64::NAN, |x| x * deg);
+        figure(
+            "perturbation.png",
+            // No combining accents: the embedded font's renderer misplaces them.
+            "Perturbation: estimated against real (ψ = θ'' − α3·u_bar, eq 30)",
+            (rows, cols),
+            joint_panels("perturbation (deg/s²)", &|j| {
+                vec![
+                    series("real", TRUE_COLOR, 3, &|s| at(&s.psi_true, j)),
+                    series("estimated (SPO, eq 22)", EST_COLOR, 2, &|s| {
+                        at(&s.psi_est, j)
+                    }),
+                ]
+            }),
+        )?;
+    }
+
     if run.n_arms() > 0 {
         const NAMES: [(&str, &str); 6] = [
             ("force x", "force (N)"),
@@ -435,6 +460,8 @@ mod tests {
                 s.tau_ext_true[j] = 0.3 * f / k;
                 s.tau_ext_est[j] = 0.3 * lagged / k + 0.01 * (-t).exp();
             }
+            s.psi_true = s.tau_ext_true.iter().map(|x| 40.0 * x - 9.8).collect();
+            s.psi_est = s.tau_ext_est.iter().map(|x| 40.0 * x - 9.8).collect();
             s.wrench_true = vec![Wrench::from_arrays([f, 0.0, -0.5 * f], [0.0, 0.05 * f, 0.0]); 2];
             s.wrench_est =
                 vec![
@@ -453,7 +480,8 @@ mod tests {
         let t = std::time::Instant::now();
         let files = write_plots(&run, &dir).unwrap();
         eprintln!("plots in {:?}: {files:?}", t.elapsed());
-        assert_eq!(files.len(), 4);
+        assert_eq!(files.len(), 5);
+        assert!(files.iter().any(|f| f.ends_with("perturbation.png")));
         for f in &files {
             let len = std::fs::metadata(f).unwrap().len();
             assert!(len > 10_000, "{f:?}: {len} bytes");

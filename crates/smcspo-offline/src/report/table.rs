@@ -70,9 +70,33 @@ pub fn markdown_table(metrics: &[Metrics]) -> String {
             cell(m.free_peak_nm),
         );
     }
+    out.push_str(PSI_HEADER);
+    for m in metrics {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            text(&m.scenario),
+            text(&m.estimator),
+            text(&m.decoupling),
+            if m.noise { "on" } else { "off" },
+            cell(m.psi_rmse),
+            cell(m.psi_nrmse),
+            cell(m.psi_lag_s),
+            cell(m.free_peak_wrench_n),
+        );
+    }
     out.push_str(LEGEND);
     out
 }
+
+/// The second table of [`markdown_table`]: the perturbation and the false force.
+const PSI_HEADER: &str = "
+The perturbation ψ̂ against the true ψ (eqs 22, 30), and the false force:
+
+| scenario | estimator | decoupling | noise | ψ RMSE (rad/s²) | ψ NRMSE | ψ lag (s) \
+| free peak force (N) |
+|---|---|---|---|---:|---:|---:|---:|
+";
 
 /// The observe-mode table: one row per scenario and noise, the two estimators side by side
 /// (runs of the same scenario, mode and noise are paired, in order of appearance).
@@ -157,6 +181,16 @@ All metrics over t ≥ t0 (the run's settling time, default 1 s). `—`: no mean
 - **lag**: time shift in [0, 0.5] s minimising the RMS of τ̂_ext(t + lag) − τ_ext(t).
 - **free peak**: max |τ̂_ext| over joints while no external force acts (from t0 until the first
   external force, or the whole run if there is none).
+- **ψ RMSE**: RMS over joints and time of ψ̂ − ψ, ψ = θ̈ − α3 ū the perturbation each joint's
+  observer sees (eq 30; its mean over each control interval, from the true velocities); **ψ
+  NRMSE**: that divided by the peak |ψ|. In `paper` decoupling ψ carries gravity, Coriolis and
+  the coupling between joints besides the external torque; in `model` decoupling it is
+  M⁻¹τ_ext plus model error, so with no external force there is nothing to track and its
+  NRMSE means little. The ψ columns are the same for both estimators (the SPO runs in both).
+- **ψ lag**: the shift minimising the RMS of ψ̂(t + lag) − ψ(t), plus half a sample (ψ is a
+  mean over the interval ending at t), to ±0.5 ms.
+- **free peak force**: max over arms of |F̂| (the estimated force) at every time from t0 on
+  when no external force, contact or joint disturbance acts, including after a force is gone.
 ";
 
 #[cfg(test)]
@@ -180,6 +214,10 @@ mod tests {
             wrench_nrmse: force.then_some(0.5),
             lag_s: force.then_some(0.012),
             free_peak_nm: Some(f64::NAN),
+            free_peak_wrench_n: Some(0.25),
+            psi_rmse: Some(0.5),
+            psi_nrmse: force.then_some(0.0125),
+            psi_lag_s: force.then_some(0.0255),
         }
     }
 
@@ -198,6 +236,20 @@ mod tests {
             lines[3].contains("| on |") && lines[3].contains("| 0.123 | 12346 | 0.500 | 0.0120 |")
         );
         assert!(t.contains("**lag**"));
+        let psi: Vec<&str> = lines
+            .iter()
+            .skip_while(|l| !l.contains("ψ RMSE (rad/s²)"))
+            .copied()
+            .collect();
+        assert_eq!(psi[0].matches('|').count(), psi[1].matches('|').count());
+        assert_eq!(
+            psi[2],
+            "| case1\\|free | smcspo | diagonal | off | 0.500 | — | — | 0.250 |"
+        );
+        assert_eq!(
+            psi[3],
+            "| case1\\|free | smcspo | diagonal | on | 0.500 | 0.0125 | 0.0255 | 0.250 |"
+        );
     }
 
     #[test]
