@@ -1,5 +1,8 @@
-# Case II: the same motion; the simulator applies 2 N at each end effector, perpendicular to
-# link 3, once joint 1 has moved 36.5 deg (the paper's trigger, at about 4.9 s).
+# Case II, as the paper states it (section 4.2): "External force is applied at the joint actuator
+# of the end effector" once "the input trajectory is greater than 36.5 degrees": a torque
+# disturbance on each arm's joint 3 (the end effector's joint), started when the REFERENCE of
+# joint 1 has moved 36.5 deg (at 4.893 s), no collision. The end-effector force of our earlier
+# case II is II_force.yaml.
 # Joint 1 rises by r(t) and joint 2 by -r(t), so links 2 and 3 keep their orientation (link 3
 # tilted 45 deg down) and the tips move towards each other; r is the paper's near-exponential
 # rise (Fig. 4) with time constant 1.12 s: 37 deg at 5 s, 95 % by 7 s. The pads touch at r = 37 deg.
@@ -17,15 +20,19 @@ sim:
   # No contact: the reference would drive the pads into each other from r = 37 deg.
   contact:
     enabled: false
-  # 2 N along each end effector's -z (perpendicular to link 3 in the arm's plane, down and away
-  # from the other arm while the hand is tilted 45 deg down: -0.4 N m at joint 3), from when the
-  # TRUE position of the arm's joint 1 has moved 36.5 deg (0.6370 rad) from its initial value
-  # (latched), raised-cosine ramp of 0.2 s.
-  external:
-    - {link: left_ee, frame: link, force: [0.0, 0.0, -2.0], start: {joint: left_joint_1, above_rad: 0.6370451769779303}, ramp_s: 0.2}
-    - {link: right_ee, frame: link, force: [0.0, 0.0, -2.0], start: {joint: right_joint_1, above_rad: 0.6370451769779303}, ramp_s: 0.2}
+  # -0.4 N m at each joint 3 (what II_force's 2 N puts on joint 3), raised-cosine ramp of 0.2 s;
+  # the paper gives no magnitude (the `paper` presets size it to its 0.035 N m estimate). The
+  # start is set by scenario.reference_starts below (time_s here is replaced).
+  joint_torques:
+    - {joint: left_joint_3, torque: -0.4, start: {time_s: 0.0}, ramp_s: 0.2}
+    - {joint: right_joint_3, torque: -0.4, start: {time_s: 0.0}, ramp_s: 0.2}
 scenario:
   duration_s: 12.0
+  # The paper's trigger: the reference (not the true position) of joint 1 past 36.5 deg
+  # (0.6370 rad) from its start, solved from the reference when the parameters are read.
+  reference_starts:
+    - {profile: joint_torques, index: 0, joint: left_joint_1, above_rad: 0.6370451769779303}
+    - {profile: joint_torques, index: 1, joint: right_joint_1, above_rad: 0.6370451769779303}
   reference:
     left_joint_1: {initial_rad: -1.5707963267948966, moves: [{shape: exponential, start_s: 0.0, amplitude_rad: 0.7853981633974483, time_constant_s: 1.12}]}
     left_joint_2: {initial_rad: 1.5707963267948966, moves: [{shape: exponential, start_s: 0.0, amplitude_rad: -0.7853981633974483, time_constant_s: 1.12}]}

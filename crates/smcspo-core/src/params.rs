@@ -219,23 +219,27 @@ impl<'de, T: DeserializeOwned + Default> Visitor<'de> for SectionSeed<'_, T> {
     }
 }
 
-/// The paper's four simulated cases (section 4): I free motion, II an external force at the end
-/// effector, III end effectors colliding, IV contact rising and falling.
+/// The paper's four simulated cases (section 4) as presets: I free motion, II a torque at the
+/// end effector's joint actuator once the reference passes 36.5° (the paper's case II), III end
+/// effectors colliding, IV contact rising and falling; and `II_force`, a force on the end
+/// effector itself from when joint 1 has moved 36.5° (our case II before it followed the paper).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Case {
     I,
     II,
+    IIForce,
     III,
     IV,
 }
 
 impl Case {
-    pub const ALL: [Case; 4] = [Case::I, Case::II, Case::III, Case::IV];
+    pub const ALL: [Case; 5] = [Case::I, Case::II, Case::IIForce, Case::III, Case::IV];
 
     pub fn as_str(self) -> &'static str {
         match self {
             Case::I => "I",
             Case::II => "II",
+            Case::IIForce => "II_force",
             Case::III => "III",
             Case::IV => "IV",
         }
@@ -250,13 +254,16 @@ impl fmt::Display for Case {
 
 impl FromStr for Case {
     type Err = ParamError;
-    /// `I`, `II`, `III`, `IV` (any letter case).
+    /// `I`, `II`, `II_force`, `III`, `IV` (any letter case).
     fn from_str(s: &str) -> Result<Case, ParamError> {
         Case::ALL
             .into_iter()
             .find(|c| c.as_str().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| {
-                ParamError::new("case", format!("must be one of I, II, III, IV, got '{s}'"))
+                ParamError::new(
+                    "case",
+                    format!("must be one of I, II, II_force, III, IV, got '{s}'"),
+                )
             })
     }
 }

@@ -5,7 +5,8 @@
 //! Layers, each overriding the keys it gives (mappings merge, anything else replaces):
 //! `params/sim.yaml` and `params/control.yaml` (robot-independent defaults) ← the preset file
 //! (`params/scenarios/<name>.yaml`: the robot, its initial positions, contacts, forces and
-//! reference) ← a user's `--params` file. The paper's four cases are the presets `I`–`IV`.
+//! reference) ← a user's `--params` file. The paper's four cases are the presets `I`–`IV`
+//! (with `II_force`, a force on the end effector instead of case II's torque at its joint).
 
 use crate::control::{reference::JointReference, ControlParams};
 use crate::model::{self, Model};
@@ -26,6 +27,9 @@ pub struct ScenarioParams {
     /// Reference per joint, replacing `control.reference`; a joint without one holds its
     /// initial position.
     pub reference: BTreeMap<String, JointReference>,
+    /// Profiles of `sim:` started when a joint's reference passes a threshold, resolved into
+    /// their `start.time_s` ([`ReferenceStart`]).
+    pub reference_starts: Vec<ReferenceStart>,
 }
 
 impl Validate for ScenarioParams {
@@ -34,8 +38,117 @@ impl Validate for ScenarioParams {
         for (name, r) in &self.reference {
             r.validate(&format!("{prefix}.reference.{name}"))?;
         }
+        for (i, r) in self.reference_starts.iter().enumerate() {
+            let k = format!("{prefix}.reference_starts[{i}]");
+            if r.joint.is_empty() {
+                return Err(ParamError::new(format!("{k}.joint"), "must name a joint"));
+            }
+            check_range(&format!("{k}.above_rad"), r.above_rad, -1e3, 1e3)?;
+        }
         Ok(())
     }
+}
+
+/// Which list of `sim:` a [`ReferenceStart`] sets a start of.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileList {
+    /// `sim.joint_torques`.
+    JointTorques,
+    /// `sim.external`.
+    External,
+}
+
+/// A profile of the simulator that starts when the REFERENCE of `joint` (the input trajectory)
+/// has moved more than `above_rad` from its initial value: the paper's case II, "when the input
+/// trajectory is greater than 36.5 degrees". The simulator's own joint trigger
+/// (`start: {joint, above_rad}`) watches the true position instead. The configured reference is
+/// a known function of time, so the crossing is solved for here, when the parameters are
+/// layered, and the profile gets a plain `start: {time_s}`: the world needs no reference and
+/// its code no change. A trajectory received while running does not move the start.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceStart {
+    pub profile: ProfileList,
+    /// Index in that list.
+    pub index: usize,
+    /// The joint whose reference is watched (`scenario.reference`).
+    pub joint: String,
+    /// Threshold on `q_ref(t) − q_ref(0)` (rad), exceeded upwards.
+    pub above_rad: f64,
+}
+
+/// Time step of the search for a reference's crossing (s); bisection refines it.
+const CROSSING_SCAN_S: f64 = 1e-3;
+
+/// The first time `t ≥ 0` at which `r(t).q − r(0).q > above` (to 1e-12 s), searched up to where
+/// the last move has settled (20 time constants after its start); `None` if it never is.
+pub fn reference_crossing(r: &JointReference, above: f64) -> Option<f64> {
+    let q0 = r.eval(0.0).q;
+    let past = |t: f64| r.eval(t).q - q0 > above;
+    if past(0.0) {
+        return Some(0.0);
+    }
+    let horizon = r
+        .moves
+        .iter()
+        .map(|m| m.start_s + 20.0 * m.time_constant_s)
+        .fold(0.0, f64::max)
+        + 1.0;
+    let steps = (horizon / CROSSING_SCAN_S).ceil() as usize;
+    let k = (1..=steps).find(|&k| past(k as f64 * CROSSING_SCAN_S))?;
+    let (mut lo, mut hi) = ((k - 1) as f64 * CROSSING_SCAN_S, k as f64 * CROSSING_SCAN_S);
+    while hi - lo > 1e-12 {
+        let mid = 0.5 * (lo + hi);
+        if past(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Sets the start of every profile of `starts` in `sim` to its reference's crossing time.
+fn resolve_reference_starts(
+    sim: &mut SimParams,
+    starts: &[ReferenceStart],
+    reference: &BTreeMap<String, JointReference>,
+    from: &str,
+) -> Result<(), String> {
+    for (i, rs) in starts.iter().enumerate() {
+        let key = format!("{from}: scenario.reference_starts[{i}]");
+        let r = reference.get(&rs.joint).ok_or_else(|| {
+            format!(
+                "{key}.joint: '{}' has no reference in scenario.reference",
+                rs.joint
+            )
+        })?;
+        let t = reference_crossing(r, rs.above_rad).ok_or_else(|| {
+            format!(
+                "{key}: the reference of '{}' never moves {} rad from its start",
+                rs.joint, rs.above_rad
+            )
+        })?;
+        let (list, len) = match rs.profile {
+            ProfileList::JointTorques => ("joint_torques", sim.joint_torques.len()),
+            ProfileList::External => ("external", sim.external.len()),
+        };
+        let start = sim::Start::Time { time_s: t };
+        match rs.profile {
+            ProfileList::JointTorques if rs.index < len => {
+                sim.joint_torques[rs.index].start = start
+            }
+            ProfileList::External if rs.index < len => sim.external[rs.index].start = start,
+            _ => {
+                return Err(format!(
+                    "{key}.index: sim.{list} has {len} entries, no [{}]",
+                    rs.index
+                ))
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One arm: `(arm name, tip link)`.
@@ -226,13 +339,15 @@ fn layered<T: DeserializeOwned + Validate>(
     Ok(t)
 }
 
-/// The simulator's parameters: `sim_file`'s `sim:` with the preset's overlay (and a user's).
+/// The simulator's parameters: `sim_file`'s `sim:` with the preset's overlay (and a user's),
+/// the starts of `scenario.reference_starts` resolved against the scenario's reference (the
+/// user's when the user's file gives either, as for the controller).
 pub fn sim_params(
     preset: &Preset,
     sim_file: &Path,
     user: Option<&Preset>,
 ) -> Result<SimParams, String> {
-    layered(
+    let mut sim: SimParams = layered(
         section_value(sim_file, "sim")?,
         &[
             (preset.file.as_str(), preset.sim.as_ref()),
@@ -242,7 +357,19 @@ pub fn sim_params(
             ),
         ],
         "sim",
-    )
+    )?;
+    let (starts, from) = match user {
+        Some(u) if !u.scenario.reference_starts.is_empty() => {
+            (&u.scenario.reference_starts, u.file.as_str())
+        }
+        _ => (&preset.scenario.reference_starts, preset.file.as_str()),
+    };
+    let reference = match user {
+        Some(u) if !u.scenario.reference.is_empty() => &u.scenario.reference,
+        _ => &preset.scenario.reference,
+    };
+    resolve_reference_starts(&mut sim, starts, reference, from)?;
+    Ok(sim)
 }
 
 /// The controller's parameters: `control_file`'s `control:` with the preset's overlay (and a
@@ -350,4 +477,36 @@ fn setup_with(
         control,
         scenario,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::{Move, Shape};
+
+    fn rise(shape: Shape, start_s: f64) -> JointReference {
+        JointReference {
+            initial_rad: -1.0,
+            moves: vec![Move {
+                shape,
+                start_s,
+                amplitude_rad: 0.8,
+                time_constant_s: 1.12,
+            }],
+        }
+    }
+
+    #[test]
+    fn reference_crossing_solves_the_rise() {
+        let r = rise(Shape::Exponential, 0.5);
+        let t = reference_crossing(&r, 0.6).unwrap();
+        assert!((r.eval(t).q + 1.0 - 0.6).abs() < 1e-9, "{t}");
+        assert!(r.eval(t - 1e-6).q + 1.0 <= 0.6);
+        // A step crosses at its start; a threshold the move never reaches is never crossed; a
+        // negative one is exceeded from the start.
+        let step = rise(Shape::Step, 2.0);
+        assert!((reference_crossing(&step, 0.3).unwrap() - 2.0).abs() < 1e-9);
+        assert_eq!(reference_crossing(&r, 0.8), None);
+        assert_eq!(reference_crossing(&r, -0.1), Some(0.0));
+    }
 }

@@ -49,11 +49,17 @@ fn check_force_case(case: Case) {
         "{case} torque_nrmse {:?}",
         m.torque_nrmse
     );
-    assert!(
-        m.wrench_nrmse.unwrap() <= 0.05,
-        "{case} wrench_nrmse {:?}",
-        m.wrench_nrmse
-    );
+    if case == Case::II {
+        // A torque at a joint's actuator is no wrench on the end effector: no true force to
+        // judge the estimated one against.
+        assert_eq!(m.wrench_nrmse, None, "{case}");
+    } else {
+        assert!(
+            m.wrench_nrmse.unwrap() <= 0.05,
+            "{case} wrench_nrmse {:?}",
+            m.wrench_nrmse
+        );
+    }
     assert!(m.lag_s.unwrap() <= 0.03, "{case} lag {:?}", m.lag_s);
     assert!(
         m.tracking_max_rad <= 0.026,
@@ -69,8 +75,13 @@ fn check_force_case(case: Case) {
 }
 
 #[test]
-fn case_ii_external_force_meets_targets() {
+fn case_ii_joint_torque_meets_targets() {
     check_force_case(Case::II);
+}
+
+#[test]
+fn case_ii_force_end_effector_force_meets_targets() {
+    check_force_case(Case::IIForce);
 }
 
 #[test]
@@ -118,7 +129,7 @@ fn paper_decoupling_shows_gravity_in_the_estimate() {
 
 #[test]
 fn momentum_observer_on_the_same_cases() {
-    for case in [Case::II, Case::III, Case::IV] {
+    for case in [Case::II, Case::IIForce, Case::III, Case::IV] {
         let m = metrics(case, MOMENTUM, MODEL, false);
         assert!(
             m.torque_nrmse.unwrap() <= 0.1,

@@ -20,12 +20,12 @@ fn run(setup: &Setup, decoupling: Decoupling) -> Run {
     closed_loop::run(setup, &opts).unwrap()
 }
 
-/// ψ̂ tracks the true ψ in cases II–IV, in both decouplings: in `paper` mode ψ
+/// ψ̂ tracks the true ψ in cases II–IV (and II_force), in both decouplings: in `paper` mode ψ
 /// carries gravity, Coriolis and coupling besides the external torque, in `model` mode mostly
 /// M⁻¹τ_ext. The lag is the observer's, ≈ 3/λd = 25 ms at λd = 120 rad/s.
 #[test]
 fn estimate_tracks_the_true_perturbation_in_the_force_cases() {
-    for case in [Case::II, Case::III, Case::IV] {
+    for case in [Case::II, Case::IIForce, Case::III, Case::IV] {
         let setup = scenario::setup(case.as_str(), None, None).unwrap();
         for decoupling in [Decoupling::Model, Decoupling::Paper] {
             let r = run(&setup, decoupling);
@@ -61,8 +61,8 @@ fn estimate_tracks_the_true_perturbation_in_the_force_cases() {
 fn true_perturbation_matches_forward_dynamics() {
     // Measured: 2.2e-4, 3.6e-4 and 2.8e-4.
     for (case, decoupling) in [
-        (Case::II, Decoupling::Model),
-        (Case::II, Decoupling::Paper),
+        (Case::IIForce, Decoupling::Model),
+        (Case::IIForce, Decoupling::Paper),
         (Case::III, Decoupling::Model),
     ] {
         let setup = scenario::setup(case.as_str(), None, None).unwrap();

@@ -51,13 +51,13 @@ fn stepping_allocates_nothing() {
     )
     .unwrap();
     for (case, integrator) in [
-        (Case::II, Integrator::Rk4),
+        (Case::IIForce, Integrator::Rk4),
         (Case::III, Integrator::Rk4),
         (Case::III, Integrator::SemiImplicit),
     ] {
         let mut p = smcspo_core::scenario::preset_sim(case).unwrap();
         p.integrator = integrator;
-        if case == Case::II {
+        if case == Case::IIForce {
             p.external[0].start = Start::Time { time_s: 0.0 };
         }
         let mut w = World::new(m.clone(), p).unwrap();

@@ -424,7 +424,7 @@ fn external_force_starts_on_time_and_ramps() {
 
 #[test]
 fn case_ii_force_triggers_on_joint_1_and_latches() {
-    let mut p = smcspo_core::scenario::preset_sim(Case::II).unwrap();
+    let mut p = smcspo_core::scenario::preset_sim(Case::IIForce).unwrap();
     p.noise.enabled = false;
     let mut w = world(p);
     let m = w.model().clone();
@@ -700,7 +700,11 @@ fn default_pad_radius_is_the_urdfs() {
 fn steps_per_second() {
     for (name, case, integrator) in [
         ("rk4, free (case I)", Case::I, Integrator::Rk4),
-        ("rk4, case II force on", Case::II, Integrator::Rk4),
+        (
+            "rk4, case II_force force on",
+            Case::IIForce,
+            Integrator::Rk4,
+        ),
         ("rk4, contact on (case III)", Case::III, Integrator::Rk4),
         (
             "semi-implicit, contact on",
@@ -710,7 +714,7 @@ fn steps_per_second() {
     ] {
         let mut p = smcspo_core::scenario::preset_sim(case).unwrap();
         p.integrator = integrator;
-        if case == Case::II {
+        if case == Case::IIForce {
             p.external[0].start = Start::Time { time_s: 0.0 };
         }
         let mut w = world(p);

@@ -213,6 +213,7 @@ fn cases_parse_and_presets_apply() {
     for (s, c) in [
         ("I", Case::I),
         ("II", Case::II),
+        ("ii_FORCE", Case::IIForce),
         ("iii", Case::III),
         (" IV ", Case::IV),
     ] {
@@ -222,7 +223,7 @@ fn cases_parse_and_presets_apply() {
     let e = "V".parse::<Case>().unwrap_err();
     assert_eq!(
         e.to_string(),
-        "case: must be one of I, II, III, IV, got 'V'"
+        "case: must be one of I, II, II_force, III, IV, got 'V'"
     );
     let c: Case = serde_yaml_ng::from_str("III").unwrap();
     assert_eq!(c, Case::III);
@@ -230,8 +231,25 @@ fn cases_parse_and_presets_apply() {
 
     let i = smcspo_core::scenario::preset_sim(Case::I).unwrap();
     assert!(!i.contact.enabled && i.external.is_empty());
+    // II: the paper's torque at each joint 3, from when the reference of joint 1 has moved
+    // 36.5°: r(t) = 45°(1 − (1 + x + x²/2)e^{−x}), x = t/1.12 s, is 36.5° at 4.8930 s.
     let ii = smcspo_core::scenario::preset_sim(Case::II).unwrap();
-    assert!(!ii.contact.enabled);
+    assert!(!ii.contact.enabled && ii.external.is_empty());
+    assert_eq!(ii.joint_torques.len(), 2);
+    for (d, arm) in ii.joint_torques.iter().zip(["left", "right"]) {
+        assert_eq!(d.joint, format!("{arm}_joint_3"));
+        assert_eq!(d.torque, -0.4);
+        assert_eq!(d.ramp_s, 0.2);
+        let Start::Time { time_s } = d.start else {
+            panic!("{:?}", d.start)
+        };
+        let x = time_s / 1.12;
+        let r = 45f64.to_radians() * (1.0 - (1.0 + x + 0.5 * x * x) * (-x).exp());
+        assert!((r - 36.5f64.to_radians()).abs() < 1e-9, "{time_s}: {r}");
+        assert!((time_s - 4.893).abs() < 5e-4, "{time_s}");
+    }
+    let ii = smcspo_core::scenario::preset_sim(Case::IIForce).unwrap();
+    assert!(!ii.contact.enabled && ii.joint_torques.is_empty());
     assert_eq!(ii.external.len(), 2);
     for (f, arm) in ii.external.iter().zip(["left", "right"]) {
         assert_eq!(f.link, format!("{arm}_ee"));
@@ -251,7 +269,7 @@ fn cases_parse_and_presets_apply() {
         assert!(p.contact.enabled && p.external.is_empty());
         assert_eq!(p.contact.pairs.len(), 1);
     }
-    // All four build a world.
+    // All of them build a world.
     for c in Case::ALL {
         World::new(dual_arm(), smcspo_core::scenario::preset_sim(c).unwrap()).unwrap();
     }

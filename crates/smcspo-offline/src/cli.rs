@@ -91,8 +91,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run a preset in closed loop and write CSV, plots and metrics: the paper's cases I..IV,
-    /// baxter, or a preset file (params/scenarios/*.yaml shows the form).
+    /// Run a preset in closed loop and write CSV, plots and metrics: the paper's cases I..IV
+    /// (and II_force, case II with a force on the end effector), baxter, or a preset file
+    /// (params/scenarios/*.yaml shows the form).
     Scenario {
         /// A preset name (params/scenarios/NAME.yaml) or a YAML file.
         scenario: String,
@@ -317,7 +318,7 @@ fn options(
     }
 }
 
-/// All 32 runs of the table, in a fixed order.
+/// All 40 runs of the table (8 per case of [`Case::ALL`]), in a fixed order.
 pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
     let mut rows = Vec::new();
     for case in Case::ALL {
@@ -341,7 +342,7 @@ pub fn table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
 }
 
 /// The presets of the observe table: the paper's cases and the real robot.
-pub const OBSERVE_PRESETS: [&str; 5] = ["I", "II", "III", "IV", "baxter"];
+pub const OBSERVE_PRESETS: [&str; 6] = ["I", "II", "II_force", "III", "IV", "baxter"];
 
 /// The robots' own controllers of the observe table: computed torque as stiff as SMCSPO in
 /// contact (20 Hz), and a compliant PD with gravity compensation (5 Hz; it rings in hard
