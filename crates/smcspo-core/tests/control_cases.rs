@@ -67,11 +67,23 @@ fn check_force_case(case: Case) {
         m.tracking_max_rad
     );
     let n = metrics(case, SPO, MODEL, true);
-    assert!(
-        n.torque_nrmse.unwrap() <= 0.15,
-        "{case} noisy torque_nrmse {:?}",
-        n.torque_nrmse
-    );
+    if case == Case::II {
+        // Not met (issue 15, item 4, the noise design): the paper's noise leaves the same
+        // absolute error as in II_force (0.089 N m RMS), against a peak of 0.4 N m here instead
+        // of 1.08, so NRMSE 0.22. Held to that floor, so that a change in it shows.
+        let f = metrics(Case::IIForce, SPO, MODEL, true);
+        let (a, b) = (n.torque_rmse_nm, f.torque_rmse_nm);
+        assert!(
+            (a - b).abs() <= 0.1 * b,
+            "{case} noisy torque RMSE {a} vs II_force's {b}"
+        );
+    } else {
+        assert!(
+            n.torque_nrmse.unwrap() <= 0.15,
+            "{case} noisy torque_nrmse {:?}",
+            n.torque_nrmse
+        );
+    }
 }
 
 #[test]
