@@ -31,6 +31,11 @@ pub enum Shape {
     /// `x = τ/T`. It starts with zero velocity and acceleration and approaches 1 exponentially
     /// (95 % at x ≈ 6.3).
     Exponential,
+    /// The paper's rise as drawn, "almost exponentially increasing" with "the initial rapid
+    /// start" (section 4.2): the first-order step response `s = 1 − e^{−x}`, `x = τ/T`, which
+    /// starts with velocity `1/T` (a jump from rest) and approaches 1 exponentially (95 % at
+    /// x ≈ 3).
+    FirstOrder,
     /// Quintic `10x³ − 15x⁴ + 6x⁵` over `x = τ/T ∈ [0, 1]`: rest to rest in exactly `T`.
     Quintic,
     /// A step at the move's start, then hold (velocity and acceleration are zero).
@@ -81,6 +86,10 @@ impl Move {
                     0.5 * x * x * e / tc,
                     (x - 0.5 * x * x) * e / (tc * tc),
                 )
+            }
+            Shape::FirstOrder => {
+                let e = (-tau / tc).exp();
+                (1.0 - e, e / tc, -e / (tc * tc))
             }
             Shape::Quintic => {
                 if tau >= tc {
@@ -167,6 +176,17 @@ mod tests {
             time_constant_s: 1.0,
         };
         assert!((e.eval(6.3).0 - 0.95).abs() < 0.01);
+        // The first-order rise: smooth after its start, which it leaves at velocity 1/T.
+        let f = Move {
+            shape: Shape::FirstOrder,
+            start_s: 0.5,
+            amplitude_rad: 1.0,
+            time_constant_s: 2.0,
+        };
+        num_check(f);
+        assert_eq!(f.eval(0.5), (0.0, 0.5, -0.25));
+        assert_eq!(f.eval(0.4), (0.0, 0.0, 0.0));
+        assert!((f.eval(0.5 + 2.0 * 3.0f64.ln() * 1.0).0 - 2.0 / 3.0).abs() < 1e-12);
     }
 
     #[test]
