@@ -8,7 +8,9 @@ control:
   estimator: spo
   design:
     # Observer bandwidth λd (rad/s): triple pole at −λd, so ψ̂ lags ψ by about 3/λd = 25 ms
-    # (target ≤ 30 ms); higher λd shortens the lag but amplifies measurement noise as λd².
+    # (target ≤ 30 ms); higher λd shortens the lag but amplifies measurement noise:
+    # under the paper's held noise the estimate's RMS grows as λd^1.5 and its peaks as λd²
+    # (measured, case I: docs/method.md).
     lambda_d: 120.0
     # Observer boundary layer ε0 (rad): 7x the position noise (±0.08° = ±0.0014 rad), so the
     # observer stays linear under noise and impacts; and k2 = 3 λd² ε0 = 432 rad/s² must exceed

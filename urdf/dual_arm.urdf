@@ -2,7 +2,7 @@
 <!-- Dual planar 3R arm of Kallu, Jie, Lee (SMCSPO reaction-force estimation), Table 1.
      Every link: m = 0.343085 kg, l = 0.2 m, uniform rod (centre of mass at l/2, m l^2/12 about it).
      Both arms move in the world x-z plane (gravity -z is in the plane); all joint axes are
-     parallel to y. The bases stand 1.08 m apart at height 0.4 m, facing each other (the right
+     parallel to y. The bases stand 0.9636 m apart (x = -/+0.4818 m) at height 0.4 m, facing each other (the right
      arm is the left one turned by pi about z). Joint angles are relative; 0 points a link
      along its base's x axis (horizontal, towards the other arm). See docs/geometry.md. -->
 <robot name="dual_arm">
@@ -11,7 +11,7 @@
   <material name="orange"><color rgba="0.95 0.55 0.1 1"/></material>
   <material name="red"><color rgba="0.9 0.1 0.1 1"/></material>
   <link name="world"/>
-  <!-- left arm: base at x = -0.540 m, z = 0.4 m, facing the other arm -->
+  <!-- left arm: base at x = -0.4818 m, z = 0.4 m, facing the other arm -->
   <link name="left_base_link">
     <visual><origin xyz="0 0 -0.2"/><geometry><box size="0.06 0.06 0.4"/></geometry><material name="grey"/></visual>
     <collision><origin xyz="0 0 -0.2"/><geometry><box size="0.06 0.06 0.4"/></geometry></collision>
@@ -78,12 +78,12 @@
     <parent link="left_link_3"/><child link="left_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 0.9636 m apart the pads touch when the reference reaches 37 degrees (tip x = -0.1404 + 0.2 sin r = -0.02 m: r = 37.0 deg, docs/geometry.md) -->
   <link name="left_ee">
     <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
     <collision><geometry><sphere radius="0.02"/></geometry></collision>
   </link>
-  <!-- right arm: base at x = +0.540 m, z = 0.4 m, facing the other arm -->
+  <!-- right arm: base at x = +0.4818 m, z = 0.4 m, facing the other arm -->
   <link name="right_base_link">
     <visual><origin xyz="0 0 -0.2"/><geometry><box size="0.06 0.06 0.4"/></geometry><material name="grey"/></visual>
     <collision><origin xyz="0 0 -0.2"/><geometry><box size="0.06 0.06 0.4"/></geometry></collision>
@@ -150,7 +150,7 @@
     <parent link="right_link_3"/><child link="right_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 0.9636 m apart the pads touch when the reference reaches 37 degrees (tip x = -0.1404 + 0.2 sin r = -0.02 m: r = 37.0 deg, docs/geometry.md) -->
   <link name="right_ee">
     <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
     <collision><geometry><sphere radius="0.02"/></geometry></collision>

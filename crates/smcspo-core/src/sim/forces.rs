@@ -62,7 +62,8 @@ mod tests {
     fn hunt_crossley_is_continuous_and_repulsive() {
         assert_eq!(hunt_crossley(580.0, 1.5, 5.0, 0.0, 1.0), 0.0);
         assert_eq!(hunt_crossley(580.0, 1.5, 5.0, -0.01, 1.0), 0.0);
-        // The default k at the 45° reference's 42 mm overlap: about 2 N.
+        // k = 230 N/m^1.5 gives about 2 N at the 45° reference's 42 mm overlap (the default
+        // 500 gives 4.3 N there; in cases III/IV the arms stop at 23–25 mm, about 2 N).
         let delta = 0.4 * (45f64.to_radians().sin() - 37f64.to_radians().sin());
         let f = hunt_crossley(230.0, 1.5, 0.0, delta, 0.0);
         assert!((f - 230.0 * delta.powf(1.5)).abs() < 1e-12);
