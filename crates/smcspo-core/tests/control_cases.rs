@@ -49,11 +49,17 @@ fn check_force_case(case: Case) {
         "{case} torque_nrmse {:?}",
         m.torque_nrmse
     );
-    assert!(
-        m.wrench_nrmse.unwrap() <= 0.05,
-        "{case} wrench_nrmse {:?}",
-        m.wrench_nrmse
-    );
+    if case == Case::II {
+        // A torque at a joint's actuator is no wrench on the end effector: no true force to
+        // judge the estimated one against.
+        assert_eq!(m.wrench_nrmse, None, "{case}");
+    } else {
+        assert!(
+            m.wrench_nrmse.unwrap() <= 0.05,
+            "{case} wrench_nrmse {:?}",
+            m.wrench_nrmse
+        );
+    }
     assert!(m.lag_s.unwrap() <= 0.03, "{case} lag {:?}", m.lag_s);
     assert!(
         m.tracking_max_rad <= 0.026,
@@ -61,16 +67,33 @@ fn check_force_case(case: Case) {
         m.tracking_max_rad
     );
     let n = metrics(case, SPO, MODEL, true);
-    assert!(
-        n.torque_nrmse.unwrap() <= 0.15,
-        "{case} noisy torque_nrmse {:?}",
-        n.torque_nrmse
-    );
+    if case == Case::II {
+        // Not met (issue 15, item 4, the noise design): the paper's noise leaves the same
+        // absolute error as in II_force (0.089 N m RMS), against a peak of 0.4 N m here instead
+        // of 1.08, so NRMSE 0.22. Held to that floor, so that a change in it shows.
+        let f = metrics(Case::IIForce, SPO, MODEL, true);
+        let (a, b) = (n.torque_rmse_nm, f.torque_rmse_nm);
+        assert!(
+            (a - b).abs() <= 0.1 * b,
+            "{case} noisy torque RMSE {a} vs II_force's {b}"
+        );
+    } else {
+        assert!(
+            n.torque_nrmse.unwrap() <= 0.15,
+            "{case} noisy torque_nrmse {:?}",
+            n.torque_nrmse
+        );
+    }
 }
 
 #[test]
-fn case_ii_external_force_meets_targets() {
+fn case_ii_joint_torque_meets_targets() {
     check_force_case(Case::II);
+}
+
+#[test]
+fn case_ii_force_end_effector_force_meets_targets() {
+    check_force_case(Case::IIForce);
 }
 
 #[test]
@@ -118,7 +141,7 @@ fn paper_decoupling_shows_gravity_in_the_estimate() {
 
 #[test]
 fn momentum_observer_on_the_same_cases() {
-    for case in [Case::II, Case::III, Case::IV] {
+    for case in [Case::II, Case::IIForce, Case::III, Case::IV] {
         let m = metrics(case, MOMENTUM, MODEL, false);
         assert!(
             m.torque_nrmse.unwrap() <= 0.1,
@@ -145,9 +168,9 @@ fn runs_are_reproducible() {
     );
 }
 
-/// Regression gate beside the targets: every metric of every run of `docs/metrics.md` (the 32
-/// runs of `smcspo table`) within `FACTOR` of the figure recorded there, so that a several-fold
-/// regression fails while it is still under target. The table is regenerated when a change
+/// Regression gate beside the targets: every metric of every run of `docs/metrics.md` (the 8
+/// runs per case of `smcspo table`, both of its tables) within `FACTOR` of the figure recorded
+/// there, so that a several-fold regression fails while it is still under target. The table is regenerated when a change
 /// moves the figures on purpose (`target/release/smcspo table --out docs/metrics.md`), and
 /// the change says why.
 #[test]
@@ -162,12 +185,30 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
         (s != "—").then(|| s.parse::<f64>().unwrap_or(f64::NAN))
     };
     let mut checked = 0;
-    for line in text
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| scenario"))
-    {
+    // The rows of each table: the lines after its header and separator, up to the first line
+    // that is not a row.
+    let rows = |header: &str| -> Vec<&str> {
+        let mut lines = text.lines().skip_while(|l| !l.starts_with(header));
+        assert!(
+            lines.next().is_some(),
+            "no table {header} in docs/metrics.md"
+        );
+        lines.skip(1).take_while(|l| l.starts_with("| ")).collect()
+    };
+    let main = rows("| scenario | estimator | decoupling | noise | duration (s) |");
+    let psi = rows("| scenario | estimator | decoupling | noise | ψ RMSE");
+    assert_eq!(main.len(), 8 * Case::ALL.len());
+    assert_eq!(psi.len(), main.len());
+    for (line, psi_line) in main.into_iter().zip(psi) {
         let c: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
         assert_eq!(c.len(), 13, "{line}");
+        let p: Vec<&str> = psi_line
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        assert_eq!(p.len(), 8, "{psi_line}");
+        assert_eq!(c[..4], p[..4], "the two tables' rows in the same order");
         let case: Case = c[0].parse().unwrap();
         let est = match c[1] {
             "spo" => SPO,
@@ -189,6 +230,10 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             m.wrench_nrmse,
             m.lag_s,
             m.free_peak_nm,
+            m.psi_rmse,
+            m.psi_nrmse,
+            m.psi_lag_s,
+            m.free_peak_wrench_n,
         ];
         let names = [
             "tracking RMS",
@@ -199,9 +244,14 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             "force NRMSE",
             "lag",
             "free peak",
+            "psi RMSE",
+            "psi NRMSE",
+            "psi lag",
+            "free peak force",
         ];
+        let recorded_cells: Vec<&str> = c[5..].iter().chain(&p[4..]).copied().collect();
         for (k, (got, name)) in now.iter().zip(names).enumerate() {
-            let recorded = cell(c[5 + k]);
+            let recorded = cell(recorded_cells[k]);
             assert_eq!(got.is_some(), recorded.is_some(), "{line}: {name}");
             if let (Some(g), Some(r)) = (got, recorded) {
                 assert!(
@@ -215,5 +265,5 @@ fn metrics_stay_within_a_factor_of_docs_metrics_md() {
             }
         }
     }
-    assert!(checked >= 200, "{checked} figures checked");
+    assert!(checked >= 350, "{checked} figures checked");
 }
