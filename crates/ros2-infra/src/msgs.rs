@@ -282,6 +282,13 @@ pub struct StringMsg {
 }
 ros_msg!(StringMsg, "std_msgs", "String");
 
+/// `std_msgs/msg/Bool`: one byte, 0 or 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BoolMsg {
+    pub data: bool,
+}
+ros_msg!(BoolMsg, "std_msgs", "Bool");
+
 /// `std_srvs/srv/Trigger` request. The IDL struct is empty; ROS 2 IDL
 /// generators add this one-byte placeholder member, so it is on the wire.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -538,6 +545,16 @@ mod tests {
         assert_eq!(decode_cdr::<Clock>(&encode_cdr(&c)).unwrap(), c);
         let s = StringMsg { data: "hi".into() };
         assert_eq!(decode_cdr::<StringMsg>(&encode_cdr(&s)).unwrap(), s);
+        // Bool: the encapsulation header (3 bytes of padding), then one byte.
+        assert_eq!(
+            encode_cdr(&BoolMsg { data: true }),
+            vec![0, 1, 0, 3, 1, 0, 0, 0]
+        );
+        for b in [false, true] {
+            let m = BoolMsg { data: b };
+            assert_eq!(decode_cdr::<BoolMsg>(&encode_cdr(&m)).unwrap(), m);
+        }
+        assert_eq!(BoolMsg::ros_type(), "std_msgs/msg/Bool");
         // Trigger request is one byte on the wire (plus padding).
         assert_eq!(
             encode_cdr(&TriggerRequest::default()),
