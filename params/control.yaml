@@ -30,3 +30,30 @@ control:
   # through), the command ramps from the one the plant last had (the held safe command or the
   # last control command) to the control law's over this long (s); 0 switches at once.
   resume_ramp_s: 0.05
+# Contact and collision detection from the estimate (docs/detection.md: how these were chosen
+# from the paper's noise and case III, and the trade-off). Per arm and level, a channel above
+# its threshold for raise_s raises the level; every channel below release_ratio x its threshold
+# for release_s releases it. Judged only while the estimate is valid.
+detection:
+  # On a raised collision: none | hold (position, where the estimate has the arm) | zero_effort;
+  # latched until ~/clear_collision or ~/reset (the node's collision_reaction parameter).
+  reaction: none
+  contact:
+    # |tau_ext_j| (N m): a scalar for every joint, a list (every joint, or one arm's for every
+    # arm) or {joint_name: value} (joints not named: unused).
+    joint_torque: 0.05
+    # |F| (N) and |N| (N m) per axis of the wrench in the base frame (the URDF's root link, at
+    # the end effector): fx, fy, fz, nx, ny, nz; 0 or absent: unused.
+    wrench: {}
+    release_ratio: 0.5
+    # The paper's noise keeps |tau_ext| above 0.05 N m for at most 49 ms at a time (3 seeds x
+    # 10 min): 80 ms rejects it; case III is raised about 0.35 s after the first touch.
+    raise_s: 0.08
+    release_s: 0.03
+  collision:
+    joint_torque: 0.1
+    wrench: {}
+    release_ratio: 0.5
+    # The noise: at most 40 ms above 0.1 N m.
+    raise_s: 0.06
+    release_s: 0.03

@@ -13,6 +13,7 @@
 //! - [`supervise`]: the state machines around them that a transport drives (what a stamp
 //!   means, stale input, the simulator's loop), time given as arguments;
 //! - [`joints`]: named joint samples and commands mapped onto the model's joint order;
+//! - [`detect`]: contact and collision detection from the estimate, and the reaction;
 //! - [`params`], [`scenario`]: parameter files and the paper's cases as presets;
 //! - [`record`], [`metrics`], [`closed_loop`]: a run recorded, judged against the ground
 //!   truth, and the closed loop in one process.
@@ -22,6 +23,7 @@
 pub mod closed_loop;
 pub mod control;
 pub mod data;
+pub mod detect;
 pub mod friction;
 pub mod joints;
 pub mod metrics;

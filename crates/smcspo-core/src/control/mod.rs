@@ -636,6 +636,28 @@ impl Controller {
         &self.held
     }
 
+    /// The plant is given `effort` (model order) instead of this cycle's command (a reaction
+    /// that zeroes it): the observers take it as the torque applied over the next interval, as
+    /// they take a clamped command. Call after a cycle, before the next; ignored in observe
+    /// mode, for a wrong length or a non-finite value.
+    pub fn replace_command(&mut self, effort: &[f64]) {
+        if self.params.mode == Mode::Observe
+            || effort.len() != self.out.effort.len()
+            || effort.iter().any(|x| !x.is_finite())
+        {
+            return;
+        }
+        self.out.effort.copy_from_slice(effort);
+        for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
+            let (o, k) = (arm.offset, chain.nv());
+            arm.input_for_torque(
+                &self.out.effort[o..o + k],
+                &self.gains[o..o + k],
+                &mut self.u_bar[o..o + k],
+            );
+        }
+    }
+
     /// Time of the last accepted measurement.
     pub fn last_time(&self) -> Option<f64> {
         self.t_prev
