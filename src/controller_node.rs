@@ -1,7 +1,9 @@
 //! The controller node `smcspo_controller`: `joint_states` in → the supervised controller
 //! ([`Supervisor`]) → `joint_effort`, the reaction-force estimates and the desired state out;
 //! `~/joint_trajectory` in sets where to go. In `observe` mode another controller drives: no
-//! command, the estimates from `joint_states` positions and efforts.
+//! command, the estimates from `joint_states` positions and efforts. Contact and collision
+//! detection ([`smcspo_core::detect`]) per arm on `<arm>_arm/contact_detected` and
+//! `…/collision_detected`, with its reaction on collision latched until `~/clear_collision`.
 //! A thin adapter: it maps messages onto the model's joints and back, gives the supervisor the
 //! stamps and its own clock, and publishes what comes out; what a stamp means, when input is
 //! stale and what to command then are the core's ([`smcspo_core::supervise`]).
@@ -14,8 +16,8 @@ use ros2_client::ParameterValue;
 use ros2_infra::args::RosArgs;
 use ros2_infra::logging::RateLimited;
 use ros2_infra::msgs::{
-    time_to_secs_f64, wall_stamp, DiagnosticArray, Float64MultiArray, JointState, JointTrajectory,
-    StringMsg, Trigger, TriggerResponse, WrenchStamped,
+    time_to_secs_f64, wall_stamp, BoolMsg, DiagnosticArray, Float64MultiArray, JointState,
+    JointTrajectory, StringMsg, Trigger, TriggerResponse, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 use ros2_infra::params::{value, ParamDef, ParamTable, ParamValues, Range};
@@ -25,6 +27,7 @@ use smcspo_core::control::{
     estimator::EstimatorKind, ControlParams, Controller, Decoupling, Mode, EPS0_RANGE, EPS_RANGE,
     LAMBDA_D_RANGE,
 };
+use smcspo_core::detect::{Detection, DetectionParams, EventKind, Level, Reaction};
 use smcspo_core::joints::{joint_order, JointInput, LockedInput};
 use smcspo_core::params::ParamError;
 use smcspo_core::scenario;
@@ -39,6 +42,12 @@ pub const NODE_NAME: &str = "smcspo_controller";
 /// How often the node checks for stale input (and sends the safe command while stale).
 const TICK: Duration = Duration::from_millis(10);
 
+/// How often the detection topics repeat their state (so that a late subscriber sees it).
+const DETECTION_REPEAT: Duration = Duration::from_millis(100);
+
+/// The sections of the control parameter file.
+const CONTROL_FILE_SECTIONS: [&str; 2] = ["control", "detection"];
+
 /// Everything the controller node is configured by: its parameters, typed.
 #[derive(Clone, Debug)]
 pub struct ControllerConfig {
@@ -48,6 +57,9 @@ pub struct ControllerConfig {
     pub control_params_file: String,
     /// The core's parameters: the file's, with the ROS parameters bound to them applied.
     pub control: ControlParams,
+    /// Contact and collision detection: the file's `detection:` section, the reaction from
+    /// the ROS parameter `collision_reaction`.
+    pub detection: DetectionParams,
     pub supervisor: SupervisorParams,
 }
 
@@ -58,15 +70,20 @@ impl ControllerConfig {
     /// (which therefore must be known first: it is read from the command line before the
     /// node's parameters are declared).
     pub fn defaults(control_params_file: String) -> Result<ControllerConfig, String> {
-        let control: ControlParams = smcspo_core::params::load_section(
-            std::path::Path::new(&control_params_file),
-            "control",
-        )
-        .map_err(|e| e.to_string())?;
+        let path = std::path::Path::new(&control_params_file);
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| smcspo_core::params::cannot_read(path, &name, &e).to_string())?;
+        let [c, d] = CONTROL_FILE_SECTIONS;
+        let control: ControlParams =
+            smcspo_core::params::section_among(&name, &text, c, &[d]).map_err(|e| e.to_string())?;
+        let detection: DetectionParams =
+            smcspo_core::params::section_among(&name, &text, d, &[c]).map_err(|e| e.to_string())?;
         Ok(ControllerConfig {
             common: NodeCommon::package_default(),
             control_params_file,
             control,
+            detection,
             supervisor: SupervisorParams::default(),
         })
     }
@@ -75,6 +92,9 @@ impl ControllerConfig {
         use smcspo_core::params::Validate;
         self.control
             .validate_at("control")
+            .map_err(|e: ParamError| e.to_string())?;
+        self.detection
+            .validate_at("detection")
             .map_err(|e: ParamError| e.to_string())?;
         self.supervisor
             .validate("")
@@ -169,6 +189,17 @@ static OWN: &[Row] = &[
     )
     .live()
     .range(range(EPS_RANGE))
+    .from_file(),
+    Row::new(
+        "collision_reaction",
+        "on a collision: none | hold | zero_effort",
+        |c| ParameterValue::String(c.detection.reaction.as_str().into()),
+        |c, v| {
+            c.detection.reaction = value::parsed::<Reaction>(v)?;
+            Ok(())
+        },
+    )
+    .live()
     .from_file(),
     Row::new(
         "state_timeout",
@@ -288,6 +319,27 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         .create_subscription::<JointState>("joint_states", qos::SUBSCRIPTION)
         .map_err(e)?;
     let reset_srv = node.create_service::<Trigger>("~/reset").map_err(e)?;
+    // Detection: a Bool per level and arm, on every change and every DETECTION_REPEAT.
+    let mut det =
+        Detection::new(&model, &cfg.detection, cfg.control.mode).map_err(|e| e.to_string())?;
+    let mut level_pubs = Vec::new();
+    for c in &model.chains {
+        let mut p = Vec::new();
+        for l in Level::ALL {
+            p.push(
+                node.create_publisher::<BoolMsg>(
+                    &format!("{}_arm/{}_detected", c.name, l.as_str()),
+                    out_qos.clone(),
+                )
+                .map_err(e)?,
+            );
+        }
+        level_pubs.push(p);
+    }
+    let mut level_sent: Vec<[Option<bool>; 2]> = vec![[None; 2]; model.chains.len()];
+    let clear_srv = node
+        .create_service::<Trigger>("~/clear_collision")
+        .map_err(e)?;
     let diag_pub = node
         .create_publisher::<DiagnosticArray>("/diagnostics", qos::PUBLISHER)
         .map_err(e)?;
@@ -304,6 +356,12 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         cfg.control.estimator.as_str(),
         joints.join(", ")
     );
+    if observe && cfg.detection.reaction != Reaction::None {
+        log::warn!(
+            "collision_reaction {} has no effect in observe mode (nothing is commanded): collisions are only reported",
+            cfg.detection.reaction.as_str()
+        );
+    }
 
     let live = node.live_params().clone();
     let mut seen_gen = live.generation();
@@ -321,6 +379,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     let now = || started.elapsed().as_secs_f64();
     let mut ticker = tokio::time::interval(TICK);
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut det_ticker = tokio::time::interval(DETECTION_REPEAT);
+    det_ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut diag_ticker = tokio::time::interval(Duration::from_secs(1));
     diag_ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let fqn = node.names().fully_qualified_node_name();
@@ -337,6 +397,8 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
         let mut js = std::pin::pin!(js);
         let reqs = reset_srv.receive_request_stream();
         let mut reqs = std::pin::pin!(reqs);
+        let clears = clear_srv.receive_request_stream();
+        let mut clears = std::pin::pin!(clears);
         // Observe mode has no trajectory input: a stream that never yields.
         let trajs = match &traj_sub {
             Some(s) => futures::future::Either::Left(s.async_stream()),
@@ -361,7 +423,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     };
                     if live.generation() != seen_gen {
                         seen_gen = live.generation();
-                        apply_live(&mut sup, &mut cfg, &live.snapshot());
+                        apply_live(&mut sup, &mut det, &mut cfg, &live.snapshot());
                     }
                     let sample = named_sample(&msg);
                     if let Err(e) = input.positions(&sample, &mut q) {
@@ -388,11 +450,29 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                     };
                     if let Some((t, prev)) = step.source_restarted {
                         log::warn!("joint_states stamps restarted at {t} s (was {prev} s): resetting the controller");
+                        det.restart();
                     }
                     if step.resumed {
                         log::info!("joint_states are back: control resumes");
                     }
-                    let mut ok = effort_pub.as_ref().is_none_or(|p| p.publish(effort_command(step.answer.effort(), &order, &mut effort_buf)).is_ok());
+                    if let Answer::Cycle(out) = &step.answer {
+                        let was_latched = det.latched().is_some();
+                        det.update(out);
+                        for ev in det.events() {
+                            let line = det.describe(ev);
+                            match (ev.level, ev.kind) {
+                                (Level::Collision, EventKind::Raised) => log::warn!("{line}"),
+                                _ => log::info!("{line}"),
+                            }
+                        }
+                        if let (false, Some(l)) = (was_latched, det.latched()) {
+                            log::warn!("collision reaction: {} from now on, until ~/clear_collision or ~/reset", match l.reaction {
+                                Reaction::Hold => "holding position",
+                                _ => "zero effort",
+                            });
+                        }
+                    }
+                    let mut ok = effort_pub.as_ref().is_none_or(|p| p.publish(effort_command(det.effort(step.answer.effort()), &order, &mut effort_buf)).is_ok());
                     if let Answer::Cycle(out) = step.answer {
                         health.on_cycle(time_to_secs_f64(stamp), now() - t_in, out);
                         if let Some(p) = &des_pub {
@@ -409,9 +489,16 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                             }
                         }
                     }
+                    ok &= publish_levels(&det, &level_pubs, &mut level_sent, false);
+                    if let Err(e) = det.apply(sup.controller_mut()) {
+                        warn_rate_limited!(limiter, "reaction", "collision reaction: the hold was refused: {e}");
+                    }
                     if !ok {
                         warn_rate_limited!(limiter, "publish", "a publish failed (a subscriber too slow?)");
                     }
+                }
+                _ = det_ticker.tick() => {
+                    publish_levels(&det, &level_pubs, &mut level_sent, true);
                 }
                 _ = ticker.tick() => {
                     let tick = sup.on_tick(now());
@@ -422,7 +509,7 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                         );
                     }
                     if let (Some(e), Some(p)) = (tick.safe_effort, &effort_pub) {
-                        let _ = p.publish(effort_command(e, &order, &mut effort_buf));
+                        let _ = p.publish(effort_command(det.effort(e), &order, &mut effort_buf));
                     }
                 }
                 _ = diag_ticker.tick() => {
@@ -438,16 +525,46 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
                             continue;
                         }
                     };
+                    if det.blocks_trajectories() {
+                        let why = "a collision reaction is latched: call ~/clear_collision first";
+                        node_common::report_trajectory(&mut traj_limiter, &msg, Err(("collision", why.into())));
+                        continue;
+                    }
                     let outcome = sup.controller_mut().set_trajectory(&trajectory(&msg));
                     node_common::report_trajectory(&mut traj_limiter, &msg, outcome.map_err(|e| (e.kind(), e.to_string())));
                 }
                 Some(req) = reqs.next() => {
                     if let Ok((id, _)) = req {
                         sup.reset();
-                        log::info!("reset: observers and reference start again at the next joint_states");
+                        det.reset();
+                        publish_levels(&det, &level_pubs, &mut level_sent, false);
+                        log::info!("reset: observers and reference start again at the next joint_states; detection and any collision reaction cleared");
                         let r = TriggerResponse { success: true, message: "controller reset".into() };
                         if let Err(e) = reset_srv.async_send_response(id, r).await {
                             log::warn!("reset response failed: {e:?}");
+                        }
+                    }
+                }
+                Some(req) = clears.next() => {
+                    if let Ok((id, _)) = req {
+                        let q_hat = sup.controller().output().q_hat.clone();
+                        let r = match det.clear(&q_hat) {
+                            Ok(reaction) => {
+                                // After zero effort: hold where the arm is now, from the next cycle.
+                                if let Err(e) = det.apply(sup.controller_mut()) {
+                                    log::warn!("clear_collision: the hold was refused: {e}");
+                                }
+                                let m = format!("collision reaction {} cleared", reaction.as_str());
+                                log::info!("{m}");
+                                TriggerResponse { success: true, message: m }
+                            }
+                            Err(e) => {
+                                log::info!("clear_collision refused: {e}");
+                                TriggerResponse { success: false, message: e.to_string() }
+                            }
+                        };
+                        if let Err(e) = clear_srv.async_send_response(id, r).await {
+                            log::warn!("clear_collision response failed: {e:?}");
                         }
                     }
                 }
@@ -458,11 +575,45 @@ async fn serve(node: &mut RosNode, mut cfg: ControllerConfig) -> Result<(), Stri
     Ok(())
 }
 
+/// Publish each arm's detection levels that changed since last sent (all of them with
+/// `repeat`); false if a publish failed.
+fn publish_levels(
+    det: &Detection,
+    pubs: &[Vec<ros2_client::Publisher<BoolMsg>>],
+    sent: &mut [[Option<bool>; 2]],
+    repeat: bool,
+) -> bool {
+    let mut ok = true;
+    for (a, (p, s)) in pubs.iter().zip(sent.iter_mut()).enumerate() {
+        for (k, l) in Level::ALL.iter().enumerate() {
+            let now = det.is_raised(a, *l);
+            if repeat || s[k] != Some(now) {
+                s[k] = Some(now);
+                ok &= p[k].publish(BoolMsg { data: now }).is_ok();
+            }
+        }
+    }
+    ok
+}
+
 /// Apply live parameter changes (the services checked them against the whole configuration):
-/// the design rule is re-run, the estimator swapped.
-fn apply_live(sup: &mut Supervisor, cfg: &mut ControllerConfig, p: &ParamValues) {
+/// the design rule is re-run, the estimator swapped, the collision reaction set.
+fn apply_live(
+    sup: &mut Supervisor,
+    det: &mut Detection,
+    cfg: &mut ControllerConfig,
+    p: &ParamValues,
+) {
     for e in PARAMS.apply_live(p, cfg) {
         log::warn!("{e}");
+    }
+    let r = cfg.detection.reaction;
+    if r != det.reaction() {
+        det.set_reaction(r);
+        log::info!(
+            "collision_reaction changed to {} (a latched reaction stays until cleared)",
+            r.as_str()
+        );
     }
     let ctl: &mut Controller = sup.controller_mut();
     let d = cfg.control.design.clone();
