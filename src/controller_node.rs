@@ -665,8 +665,11 @@ mod tests {
             "safe_command:=zero",
             "-p",
             "scenario:=II",
+            "-p",
+            "collision_reaction:=hold",
         ])
         .unwrap();
+        assert_eq!(c.detection.reaction, Reaction::Hold);
         assert_eq!(c.control.design.lambda_d, 150.0);
         assert_eq!(c.control.estimator, EstimatorKind::Momentum);
         assert_eq!(c.supervisor.safe_command, SafeCommand::Zero);
@@ -704,10 +707,45 @@ mod tests {
                 "state_timeout:=fast",
                 "parameter 'state_timeout' from command line (-p): expected double",
             ),
+            (
+                "collision_reaction:=brake",
+                "parameter 'collision_reaction' from command line (-p): 'brake' is not none, hold or zero_effort",
+            ),
             ("lamda_d:=150.0", "unknown parameter 'lamda_d'"),
         ] {
             let e = configure(&["-p", arg]).unwrap_err();
             assert!(e.contains(needle), "{arg}: {e}");
         }
+    }
+
+    /// The control file's detection: section is read beside control:, checked, its errors
+    /// naming the file and the key; a file with only control: takes the detection defaults.
+    #[test]
+    fn the_detection_section_of_the_control_file() {
+        let shipped = std::fs::read_to_string(scenario::default_control_params()).unwrap();
+        let dir = std::env::temp_dir().join(format!("smcspo-detect-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, text: &str| {
+            let f = dir.join(name);
+            std::fs::write(&f, text).unwrap();
+            f.display().to_string()
+        };
+        let bad = write(
+            "bad.yaml",
+            &shipped.replace("    release_ratio: 0.5\n    # The noise", "    release_ratio: 1.5\n    # The noise"),
+        );
+        let e = ControllerConfig::defaults(bad.clone()).unwrap_err();
+        assert_eq!(
+            e,
+            format!("{bad}: detection.collision.release_ratio: must be in (0, 1], got 1.5")
+        );
+        let control_only = &shipped[..shipped.find("\ndetection:").unwrap()];
+        let f = write("control_only.yaml", control_only);
+        let c = ControllerConfig::defaults(f).unwrap();
+        assert_eq!(c.detection, DetectionParams::default());
+        let other = write("other.yaml", &format!("{shipped}\nsim: {{}}\n"));
+        let e = ControllerConfig::defaults(other).unwrap_err();
+        assert!(e.contains("unknown top-level key `sim`"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

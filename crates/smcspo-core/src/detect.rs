@@ -27,6 +27,10 @@ use std::fmt;
 /// Longest minimum duration accepted (s).
 pub const MAX_DURATION_S: f64 = 10.0;
 
+/// Durations are compared with this slack (s), below a stamp's nanosecond: stamps that differ by
+/// exactly a duration (1 kHz stamps as `k · 1e-3`) count as that long despite rounding.
+const STAMP_TOLERANCE_S: f64 = 1e-10;
+
 /// What the controller does when a collision is raised (latched until cleared).
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
@@ -436,7 +440,7 @@ impl LevelState {
                 return None;
             }
             let since = *self.since.get_or_insert(t);
-            if t - since >= self.raise_s {
+            if t - since >= self.raise_s - STAMP_TOLERANCE_S {
                 self.active = true;
                 self.since = None;
                 self.raised_at = t;
@@ -453,7 +457,7 @@ impl LevelState {
             return None;
         }
         let since = *self.since.get_or_insert(t);
-        if t - since >= self.release_s {
+        if t - since >= self.release_s - STAMP_TOLERANCE_S {
             self.active = false;
             self.since = None;
             return Some((EventKind::Released, self.peak.take().unwrap_or(e)));

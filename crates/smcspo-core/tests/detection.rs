@@ -298,8 +298,16 @@ fn reactions_hold_and_zero_effort_latch() {
     let mut s = spec("III", SPO, false);
     s.params.reaction = Reaction::ZeroEffort;
     let o = run(&s);
-    assert!(o.latched_at.is_some());
+    let t = o.latched_at.expect("zero effort latched");
     assert_eq!(o.max_effort_latched, 0.0);
+    // Unpowered, the arms fall away from each other and the contact ends; the observers know
+    // the torque is zero, so the estimate follows and the collision is released (were they fed
+    // the law's command, the missing gravity torque would read as a collision that stays).
+    eprintln!("zero effort from {t}: collision released at {:?}", o.released);
+    for a in 0..2 {
+        let rel = &o.released[a][Level::Collision as usize];
+        assert!(rel.first().is_some_and(|r| *r > t && *r < t + 1.0), "arm {a}: {rel:?}");
+    }
 }
 
 /// Without a reaction nothing is latched; in observe mode none is possible.
@@ -475,4 +483,183 @@ fn trade_off_table() {
             }
         }
     }
+}
+
+// --- the state machine on synthetic estimates -----------------------------------------------
+
+use smcspo_core::detect::{Axis, AxisThresholds, Channel, ClearRefusal};
+use smcspo_core::model::{WorldFrame, Wrench};
+
+fn dual_arm() -> smcspo_core::model::Model {
+    scenario::setup("III", None, None).unwrap().model
+}
+
+/// A cycle at `t` with `tau` on left_joint_1 and `fz` on the left arm's base-frame force.
+fn cycle(t: f64, tau: f64, fz: f64, valid: bool) -> smcspo_core::control::ControlOutput {
+    let mut w = Wrench::<WorldFrame>::ZERO;
+    w.force.z = fz;
+    smcspo_core::control::ControlOutput {
+        t,
+        effort: vec![1.0; 6],
+        q_hat: vec![0.1; 6],
+        tau_ext: vec![tau, 0.0, 0.0, 0.0, 0.0, 0.0],
+        wrench_base: vec![w, Wrench::ZERO],
+        estimate_valid: valid,
+        ..Default::default()
+    }
+}
+
+fn level(thr: f64, raise_s: f64, release_s: f64) -> LevelParams {
+    LevelParams {
+        joint_torque: Some(JointThresholds::Scalar(thr)),
+        wrench: AxisThresholds::default(),
+        release_ratio: 0.5,
+        raise_s,
+        release_s,
+    }
+}
+
+/// Raised after `raise_s` continuously above; a dip below starts the wait again; held between
+/// the release level and the threshold (hysteresis); released after `release_s` below.
+#[test]
+fn raise_and_release_follow_durations_and_hysteresis() {
+    let p = DetectionParams {
+        reaction: Reaction::None,
+        contact: level(1.0, 0.010, 0.005),
+        collision: level(5.0, 0.0, 0.0),
+    };
+    let mut d = Detection::new(&dual_arm(), &p, Mode::Control).unwrap();
+    let mut t = 0.0;
+    let mut step = |d: &mut Detection, tau: f64| {
+        t += 0.001;
+        d.update(&cycle(t, tau, 0.0, true)).to_vec()
+    };
+    // 8 ms above, a dip, then above again: raised 10 ms after the second rise, not before.
+    for _ in 0..8 {
+        assert!(step(&mut d, 1.5).is_empty());
+    }
+    assert!(step(&mut d, 0.9).is_empty());
+    for _ in 0..10 {
+        assert!(step(&mut d, -1.5).is_empty(), "raised early");
+    }
+    let ev = step(&mut d, -1.5);
+    assert_eq!(ev.len(), 1, "{ev:?}");
+    assert_eq!(
+        (ev[0].level, ev[0].kind, ev[0].arm),
+        (Level::Contact, EventKind::Raised, 0)
+    );
+    assert_eq!(ev[0].peak.channel, Channel::Joint(0));
+    assert_eq!((ev[0].peak.value, ev[0].peak.threshold), (-1.5, 1.0));
+    assert!(d.is_raised(0, Level::Contact) && !d.is_raised(1, Level::Contact));
+    assert!(!d.is_raised(0, Level::Collision));
+    // Between 0.5 and 1: stays raised however long; the peak of the episode is kept.
+    step(&mut d, 3.0);
+    for _ in 0..100 {
+        assert!(step(&mut d, 0.6).is_empty());
+    }
+    // Below 0.5 for 5 ms releases, reporting the episode's peak.
+    for _ in 0..5 {
+        assert!(step(&mut d, 0.2).is_empty());
+    }
+    let ev = step(&mut d, 0.2);
+    assert_eq!(ev.len(), 1, "{ev:?}");
+    assert_eq!(ev[0].kind, EventKind::Released);
+    assert_eq!(ev[0].peak.value, 3.0);
+    assert!(!d.is_raised(0, Level::Contact));
+}
+
+/// While the estimate is invalid nothing is judged and no wait runs on.
+#[test]
+fn an_invalid_estimate_is_not_judged() {
+    let p = DetectionParams {
+        reaction: Reaction::None,
+        contact: level(1.0, 0.005, 0.0),
+        collision: level(5.0, 0.0, 0.0),
+    };
+    let mut d = Detection::new(&dual_arm(), &p, Mode::Control).unwrap();
+    for k in 0..100 {
+        assert!(d
+            .update(&cycle(k as f64 * 1e-3, 10.0, 0.0, false))
+            .is_empty());
+    }
+    assert!(!d.is_raised(0, Level::Contact) && !d.is_raised(0, Level::Collision));
+    // Valid again: the wait starts from here (not from the invalid cycles).
+    for k in 100..105 {
+        let ev = d.update(&cycle(k as f64 * 1e-3, 2.0, 0.0, true)).to_vec();
+        assert!(ev.is_empty(), "{k}: {ev:?}");
+    }
+    assert_eq!(d.update(&cycle(0.105, 2.0, 0.0, true)).len(), 1);
+}
+
+/// A base-frame axis threshold raises on its own (joints unused), and the event names it.
+#[test]
+fn a_wrench_axis_threshold_raises_naming_the_axis() {
+    let p = DetectionParams {
+        reaction: Reaction::None,
+        contact: LevelParams {
+            joint_torque: None,
+            wrench: AxisThresholds {
+                fz: 2.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+        collision: LevelParams::default(),
+    };
+    let mut d = Detection::new(&dual_arm(), &p, Mode::Control).unwrap();
+    // A large joint torque does not raise: no joint channel.
+    assert!(d.update(&cycle(0.001, 100.0, 1.9, true)).is_empty());
+    let ev = d.update(&cycle(0.002, 0.0, -2.5, true)).to_vec();
+    assert_eq!(ev.len(), 1);
+    assert_eq!(ev[0].peak.channel, Channel::Axis(Axis::Fz));
+    let line = d.describe(&ev[0]);
+    assert!(
+        line.contains("contact detected on arm 'left'")
+            && line.contains("base-frame fz = -2.500 N (threshold 2)"),
+        "{line}"
+    );
+    // A level with no channel never raises.
+    assert!(!d.is_raised(0, Level::Collision));
+}
+
+/// Zero effort latches on the collision, is what is sent from then on, and holds until
+/// cleared; clearing is refused while the collision is raised and when nothing is latched;
+/// reset clears it.
+#[test]
+fn the_reaction_latches_until_cleared() {
+    let p = DetectionParams {
+        reaction: Reaction::ZeroEffort,
+        contact: level(1.0, 0.0, 0.0),
+        collision: level(2.0, 0.0, 0.0),
+    };
+    let mut d = Detection::new(&dual_arm(), &p, Mode::Control).unwrap();
+    let effort = [1.0; 6];
+    d.update(&cycle(0.001, 1.5, 0.0, true));
+    assert!(d.latched().is_none(), "a contact does not react");
+    assert_eq!(d.effort(&effort), &effort);
+    assert_eq!(d.clear(&[0.0; 6]), Err(ClearRefusal::NotLatched));
+    d.update(&cycle(0.002, 2.5, 0.0, true));
+    let l = d.latched().expect("latched");
+    assert_eq!((l.reaction, l.arm, l.t), (Reaction::ZeroEffort, 0, 0.002));
+    assert_eq!(d.effort(&effort), &[0.0; 6]);
+    assert!(d.blocks_trajectories());
+    assert_eq!(
+        d.clear(&[0.0; 6]),
+        Err(ClearRefusal::StillDetected("left".into()))
+    );
+    d.update(&cycle(0.003, 0.1, 0.0, true));
+    assert!(!d.is_raised(0, Level::Collision));
+    // Still latched after the release, until cleared.
+    assert_eq!(d.effort(&effort), &[0.0; 6]);
+    assert_eq!(d.clear(&[0.0; 6]), Ok(Reaction::ZeroEffort));
+    assert_eq!(d.effort(&effort), &effort);
+    // Again, then reset.
+    d.update(&cycle(0.004, 2.5, 0.0, true));
+    assert!(d.latched().is_some());
+    d.reset();
+    assert!(d.latched().is_none() && !d.is_raised(0, Level::Collision));
+    // A reaction changed live applies to the next collision.
+    d.set_reaction(Reaction::None);
+    d.update(&cycle(0.005, 2.5, 0.0, true));
+    assert!(d.latched().is_none());
 }
