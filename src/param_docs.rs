@@ -1,4 +1,4 @@
-//! The nodes' parameter tables as documentation: the README's parameter table and
+//! The nodes' parameter tables as documentation: `docs/parameters.md` and
 //! `params/ros_params.yaml` are generated from [`crate::controller_node::PARAMS`] and
 //! [`crate::sim_node::PARAMS`] (tests keep the files equal to what is generated here, so that
 //! neither can drift from the code). Regenerate them with
@@ -71,7 +71,7 @@ fn rows_of<C: 'static>(
     .collect()
 }
 
-/// The README's table: both nodes, a parameter both have (same default, same meaning) once.
+/// The parameter table of docs/parameters.md: both nodes, a parameter both have (same default, same meaning) once.
 pub fn readme_table() -> String {
     let (ctl, sim) = defaults();
     let mut rows = rows_of(
@@ -217,12 +217,12 @@ mod tests {
     }
 
     #[test]
-    fn readme_table_is_the_tables() {
-        let path = smcspo_core::data::source_dir().join("README.md");
+    fn parameters_md_is_the_tables() {
+        let path = smcspo_core::data::source_dir().join("docs/parameters.md");
         let readme = std::fs::read_to_string(&path).unwrap();
         let want = readme_table();
         let (Some(a), Some(b)) = (readme.find(BEGIN), readme.find(END)) else {
-            panic!("README.md has no {BEGIN:?} ... {END:?} section");
+            panic!("docs/parameters.md has no {BEGIN:?} ... {END:?} section");
         };
         let got = &readme[a + BEGIN.len()..b];
         if got != want {
@@ -230,7 +230,7 @@ mod tests {
                 let new = format!("{}{BEGIN}{want}{}", &readme[..a], &readme[b..]);
                 std::fs::write(&path, new).unwrap();
             } else {
-                panic!("README.md's parameter table is not the nodes' tables; regenerate with SMCSPO_WRITE_DOCS=1:\n{want}");
+                panic!("docs/parameters.md's table is not the nodes' tables; regenerate with SMCSPO_WRITE_DOCS=1:\n{want}");
             }
         }
     }
