@@ -5,7 +5,10 @@
 //! estimate as on a plant equal to its model.
 
 use smcspo_core::friction::Friction;
-use smcspo_core::identify::{self, IdentifyOptions};
+use smcspo_core::closed_loop::{self, LoopOptions};
+use smcspo_core::control::estimator::EstimatorKind;
+use smcspo_core::identify::{self, Excitation, IdentifyOptions};
+use smcspo_core::metrics::{compute_metrics, Metrics};
 use smcspo_core::model::{Model, Payload};
 use smcspo_core::params::PerJoint;
 use smcspo_core::scenario;
@@ -17,8 +20,6 @@ fn plant_bodies(model: &Model) -> Vec<Payload> {
     let mut out = Vec::new();
     for c in &model.chains {
         let b = c.bodies.last().unwrap();
-        let link3 = c.joints.last().unwrap();
-        let _ = link3;
         let ic = b.inertia_com * 0.1;
         out.push(Payload {
             link: model
@@ -93,4 +94,56 @@ fn identification_finds_the_friction_and_the_payload() {
         assert!((c - 0.1).abs() < 0.01, "coulomb {c}");
     }
     assert_eq!(fit.payload.len(), 2);
+}
+
+/// The paper's arm on the shipped plant-error overlay (`params/plants/plant_error.yaml`: its own
+/// URDF with link 3 10 % heavier and 0.1 kg at each tip, and the friction), no noise.
+fn plant_error(case: &str) -> scenario::Setup {
+    let overlay = smcspo_core::data::package_dir().join("params/plants/plant_error.yaml");
+    scenario::setup(case, None, Some(&overlay)).unwrap()
+}
+
+fn figures(setup: &scenario::Setup, estimator: EstimatorKind) -> Metrics {
+    let opts = LoopOptions {
+        estimator: Some(estimator),
+        noise: Some(false),
+        ..LoopOptions::default()
+    };
+    compute_metrics(&closed_loop::run(setup, &opts).unwrap()).unwrap()
+}
+
+/// What `smcspo identify --scenario I --params params/plants/plant_error.yaml` and then
+/// `smcspo scenario {I,IV} --compensation` do: before the fit, case IV's estimate is far off and
+/// free motion shows a false force; with the fitted friction and payload, case IV's torque and
+/// wrench NRMSE are within 0.10 and the free-motion force within 0.2 N, both estimators.
+#[test]
+fn identified_compensation_meets_the_targets_on_the_plant_error_overlay() {
+    let ex = Excitation {
+        duration_s: 20.0,
+        amplitude_rad: 0.5,
+        noise: Some(false),
+    };
+    let (rec, _) = identify::excite(&plant_error("I"), &ex).unwrap();
+    let fit = identify::identify(&plant_error("I").model, &rec, &IdentifyOptions::default())
+        .unwrap();
+    for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+        let (mut iv, mut i) = (plant_error("IV"), plant_error("I"));
+        let before = (figures(&iv, est), figures(&i, est));
+        for s in [&mut iv, &mut i] {
+            s.control.friction = fit.friction.clone();
+            s.control.payload = fit.payload.clone();
+        }
+        let after = (figures(&iv, est), figures(&i, est));
+        let show = |m: &(Metrics, Metrics)| {
+            (
+                m.0.torque_nrmse.unwrap(),
+                m.0.wrench_nrmse.unwrap(),
+                m.1.free_peak_wrench_n.unwrap(),
+            )
+        };
+        let (b, a) = (show(&before), show(&after));
+        println!("{est:?}: IV torque, wrench NRMSE, I free peak (N): before {b:?}, after {a:?}");
+        assert!(b.0 > 0.3 && b.1 > 0.3 && b.2 > 1.0, "{est:?}: before {b:?}");
+        assert!(a.0 <= 0.10 && a.1 <= 0.10 && a.2 <= 0.2, "{est:?}: after {a:?}");
+    }
 }
