@@ -695,10 +695,17 @@ fn apply_live(
         match ctl.set_compensation(f.clone(), p.clone()) {
             Ok(()) => log::info!(
                 "compensation changed ({}): friction {}, {} payload(s) [{}]",
-                if cfg.compensation_file.is_empty() { "the control file's" } else { &cfg.compensation_file },
+                if cfg.compensation_file.is_empty() {
+                    "the control file's"
+                } else {
+                    &cfg.compensation_file
+                },
                 if f.is_zero() { "none" } else { "on" },
                 p.len(),
-                p.iter().map(|x| format!("{} kg on {}", x.mass, x.link)).collect::<Vec<_>>().join(", ")
+                p.iter()
+                    .map(|x| format!("{} kg on {}", x.mass, x.link))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             Err(e) => log::warn!("compensation change refused: {e}"),
         }
@@ -802,7 +809,10 @@ mod tests {
         };
         let bad = write(
             "bad.yaml",
-            &shipped.replace("    release_ratio: 0.5\n    # The noise", "    release_ratio: 1.5\n    # The noise"),
+            &shipped.replace(
+                "    release_ratio: 0.5\n    # The noise",
+                "    release_ratio: 1.5\n    # The noise",
+            ),
         );
         let e = ControllerConfig::defaults(bad.clone()).unwrap_err();
         assert_eq!(

@@ -927,7 +927,10 @@ pub struct Excitation {
 /// Run the excitation on the setup's simulated plant (contact, external forces and joint
 /// disturbances off: identification wants free motion, `τ_ext = 0`) under the setup's own
 /// controller, holding where it starts and following the multi-sine.
-pub fn excite(setup: &crate::scenario::Setup, ex: &Excitation) -> Result<(Recording, Vec<String>), String> {
+pub fn excite(
+    setup: &crate::scenario::Setup,
+    ex: &Excitation,
+) -> Result<(Recording, Vec<String>), String> {
     let mut setup = setup.clone();
     let mut notes = Vec::new();
     if setup.sim.contact.enabled {

@@ -303,10 +303,16 @@ fn reactions_hold_and_zero_effort_latch() {
     // Unpowered, the arms fall away from each other and the contact ends; the observers know
     // the torque is zero, so the estimate follows and the collision is released (were they fed
     // the law's command, the missing gravity torque would read as a collision that stays).
-    eprintln!("zero effort from {t}: collision released at {:?}", o.released);
+    eprintln!(
+        "zero effort from {t}: collision released at {:?}",
+        o.released
+    );
     for a in 0..2 {
         let rel = &o.released[a][Level::Collision as usize];
-        assert!(rel.first().is_some_and(|r| *r > t && *r < t + 1.0), "arm {a}: {rel:?}");
+        assert!(
+            rel.first().is_some_and(|r| *r > t && *r < t + 1.0),
+            "arm {a}: {rel:?}"
+        );
     }
 }
 

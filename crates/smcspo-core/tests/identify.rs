@@ -4,9 +4,9 @@
 //! friction and the payload that explain the torques, and the controller given them must
 //! estimate as on a plant equal to its model.
 
-use smcspo_core::friction::Friction;
 use smcspo_core::closed_loop::{self, LoopOptions};
 use smcspo_core::control::estimator::EstimatorKind;
+use smcspo_core::friction::Friction;
 use smcspo_core::identify::{self, Excitation, IdentifyOptions};
 use smcspo_core::metrics::{compute_metrics, Metrics};
 use smcspo_core::model::{Model, Payload};
@@ -124,8 +124,8 @@ fn identified_compensation_meets_the_targets_on_the_plant_error_overlay() {
         noise: Some(false),
     };
     let (rec, _) = identify::excite(&plant_error("I"), &ex).unwrap();
-    let fit = identify::identify(&plant_error("I").model, &rec, &IdentifyOptions::default())
-        .unwrap();
+    let fit =
+        identify::identify(&plant_error("I").model, &rec, &IdentifyOptions::default()).unwrap();
     for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
         let (mut iv, mut i) = (plant_error("IV"), plant_error("I"));
         let before = (figures(&iv, est), figures(&i, est));
@@ -144,6 +144,9 @@ fn identified_compensation_meets_the_targets_on_the_plant_error_overlay() {
         let (b, a) = (show(&before), show(&after));
         println!("{est:?}: IV torque, wrench NRMSE, I free peak (N): before {b:?}, after {a:?}");
         assert!(b.0 > 0.3 && b.1 > 0.3 && b.2 > 1.0, "{est:?}: before {b:?}");
-        assert!(a.0 <= 0.10 && a.1 <= 0.10 && a.2 <= 0.2, "{est:?}: after {a:?}");
+        assert!(
+            a.0 <= 0.10 && a.1 <= 0.10 && a.2 <= 0.2,
+            "{est:?}: after {a:?}"
+        );
     }
 }
