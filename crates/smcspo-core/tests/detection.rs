@@ -137,8 +137,8 @@ fn run(spec: &RunSpec) -> Outcome {
             }
         }
         if out.estimate_valid {
-            for j in 0..n {
-                let x = out.tau_ext[j].abs();
+            for (j, tau) in out.tau_ext.iter().enumerate().take(n) {
+                let x = tau.abs();
                 let arm = model.chains.iter().scan(0, |s, c| {
                     *s += c.nv();
                     Some(*s)
@@ -464,16 +464,16 @@ fn trade_off_table() {
             s.seed = seed;
             s.duration_s = Some(600.0);
             let o = run(&s);
-            for j in 0..6 {
-                peak[j] = peak[j].max(o.free_peak[j]);
-                for g in 0..GRID.len() {
-                    longest[j][g] = longest[j][g].max(o.free_longest[j][g]);
+            for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
+                *pk = pk.max(o.free_peak[j]);
+                for (l, f) in lg.iter_mut().zip(&o.free_longest[j]) {
+                    *l = l.max(*f);
                 }
             }
         }
         println!("{est:?} case I, noise, 3 x 600 s: peak |τ̂| per joint {peak:.3?}");
-        for j in 0..6 {
-            println!("  joint {j}: longest above {GRID:?}: {:.3?}", longest[j]);
+        for (j, l) in longest.iter().enumerate() {
+            println!("  joint {j}: longest above {GRID:?}: {l:.3?}");
         }
         for noise in [false, true] {
             let o = run(&spec("III", est, noise));
