@@ -52,6 +52,17 @@ control:
   # A tare averages the estimate over this long (s, an exponential average), so that the
   # position noise is not frozen into the zero.
   tare_window_s: 0.2
+  # Jump rejection (docs/noise.md; off: the paper's observer as it is): a measured position
+  # further from the extrapolation of the last two than max_acceleration * dt^2 is a step of
+  # the encoder reading, not motion; it is taken out and returns with time constant decay_s.
+  # A deviation that goes on at the next sample is motion and is given back at once; nothing
+  # is absorbed then until the samples have kept within the bound for holdoff_s (so that
+  # white noise, which deviates on most samples, passes as it is).
+  jump_rejection:
+    enabled: false
+    max_acceleration: 200.0  # rad/s^2
+    decay_s: 1.0             # s
+    holdoff_s: 0.05          # s
 # Contact and collision detection from the estimate (docs/detection.md: how these were chosen
 # from the paper's noise and case III, and the trade-off). Per arm and level, a channel above
 # its threshold for raise_s raises the level; every channel below release_ratio x its threshold

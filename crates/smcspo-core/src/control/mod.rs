@@ -4,6 +4,7 @@
 //! simulator: one call of [`Controller::update`] per position measurement.
 
 pub mod estimator;
+pub mod jump;
 pub mod linalg;
 /// The references moved to the crate's top level (shared with the simulator).
 pub use crate::reference;
@@ -15,6 +16,7 @@ use crate::model::{self, ChainData, LinkFrame, Model, Payload, WorldFrame, Wrenc
 use crate::params::{check_positive, check_range, ParamError, Validate};
 use crate::reference::{References, Trajectory, TrajectoryError};
 use estimator::{EstimatorInput, EstimatorKind, MomentumObserver, SpoEstimator, TorqueEstimator};
+use jump::{JumpFilter, JumpRejection};
 use nalgebra::{DMatrix, DVector};
 use reference::JointReference;
 use serde::Deserialize;
@@ -141,6 +143,9 @@ pub struct ControlParams {
     /// A tare takes the mean estimate over this long (s): an exponential average of this time
     /// constant, so that measurement noise is not frozen into the zero.
     pub tare_window_s: f64,
+    /// Steps of the measured positions taken out before the observers see them
+    /// ([`jump`]; off by default: the paper's observer as it is).
+    pub jump_rejection: JumpRejection,
 }
 
 impl Default for ControlParams {
@@ -173,6 +178,7 @@ impl Default for ControlParams {
             payload: Vec::new(),
             tare_max_speed: 0.02,
             tare_window_s: 0.2,
+            jump_rejection: JumpRejection::default(),
         }
     }
 }
@@ -239,6 +245,25 @@ impl Validate for ControlParams {
             self.tare_window_s,
             1e-3,
             10.0,
+        )?;
+        let jr = &self.jump_rejection;
+        check_range(
+            &format!("{prefix}.jump_rejection.max_acceleration"),
+            jr.max_acceleration,
+            1e-3,
+            1e9,
+        )?;
+        check_range(
+            &format!("{prefix}.jump_rejection.decay_s"),
+            jr.decay_s,
+            1e-3,
+            1e3,
+        )?;
+        check_range(
+            &format!("{prefix}.jump_rejection.holdoff_s"),
+            jr.holdoff_s,
+            0.0,
+            100.0,
         )?;
         Ok(())
     }
@@ -407,6 +432,9 @@ pub struct Controller {
     obs: Vec<SpoState>,
     /// The previous measurement, for the observer's first-order hold.
     q_prev: Vec<f64>,
+    /// Per joint: the jump rejection's state, and its corrected measurement (scratch).
+    jump: Vec<JumpFilter>,
+    q_meas: Vec<f64>,
     u_bar: Vec<f64>,
     /// The torque the plant had over the interval ending at the current measurement: the
     /// previous command (control), the measured effort (observe).
@@ -490,6 +518,8 @@ impl Controller {
             refs,
             obs: vec![SpoState::default(); n],
             q_prev: vec![0.0; n],
+            jump: vec![JumpFilter::default(); n],
+            q_meas: vec![0.0; n],
             u_bar: vec![0.0; n],
             applied: vec![0.0; n],
             limits,
@@ -860,6 +890,21 @@ impl Controller {
         }
         let dt = self.t_prev.map_or(f64::NAN, |tp| t - tp);
         let reinit = !(dt > 0.0 && dt <= self.params.max_dt_s);
+        // From here on `q` is the measurement with any rejected steps taken out (moved out of
+        // `self` for the cycle and put back at its end: no allocation).
+        let mut qc = std::mem::take(&mut self.q_meas);
+        qc.copy_from_slice(q);
+        let jr = &self.params.jump_rejection;
+        if jr.enabled {
+            for ((f, c), &raw) in self.jump.iter_mut().zip(qc.iter_mut()).zip(q) {
+                if reinit {
+                    f.reset(raw);
+                } else {
+                    *c = f.apply(raw, dt, jr);
+                }
+            }
+        }
+        let q: &[f64] = &qc;
         let resumed = std::mem::take(&mut self.resume_pending);
         if resumed {
             self.t_valid_from = t + self.params.warmup_s;
@@ -1027,6 +1072,7 @@ impl Controller {
         } else if self.mean_since.is_infinite() {
             self.mean_since = t;
         }
+        self.q_meas = qc;
         Ok(&self.out)
     }
 
@@ -1058,6 +1104,12 @@ impl Controller {
     /// Forget the tare: the estimates are the estimators' own again.
     pub fn clear_tare(&mut self) {
         self.tare.fill(0.0);
+    }
+
+    /// Steps of the measurement taken out per joint by the jump rejection since the observers
+    /// last (re)started.
+    pub fn jumps_rejected(&self) -> impl Iterator<Item = u64> + '_ {
+        self.jump.iter().map(|f| f.jumps)
     }
 
     /// The offsets a tare subtracts, per joint (N·m or N).
