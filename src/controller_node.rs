@@ -224,6 +224,16 @@ static OWN: &[Row] = &[
     .live()
     .from_file(),
     Row::new(
+        "jump_rejection",
+        "take steps of the measured positions out before the observers (docs/noise.md)",
+        |c| ParameterValue::Boolean(c.control.jump_rejection.enabled),
+        |c, v| {
+            c.control.jump_rejection.enabled = value::bool(v)?;
+            Ok(())
+        },
+    )
+    .from_file(),
+    Row::new(
         "state_timeout",
         "no valid joint_states for this long (s, wall clock): the safe command",
         |c| ParameterValue::Double(c.supervisor.state_timeout_s),
