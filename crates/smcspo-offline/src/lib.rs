@@ -5,5 +5,6 @@
 
 pub mod bench;
 pub mod cli;
+pub mod frontier;
 pub mod identify_cmd;
 pub mod report;

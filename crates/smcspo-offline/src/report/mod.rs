@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 pub use self::csv::{csv_header, write_csv, write_csv_to, CsvWriteError};
 pub use error::ReportError;
 pub use mcap::{write_run_mcap, McapFrames};
-pub use plots::write_plots;
+pub use plots::{write_frontier_plot, write_plots};
 pub use smcspo_core::metrics::{compute_metrics, Metrics, MetricsError};
 pub use smcspo_core::record::{Axes, Run, RunMeta, Sample, DEFAULT_SETTLE_S};
 pub use table::{markdown_table, observe_table, write_markdown_table};

@@ -409,6 +409,140 @@ pub fn write_plots(run: &Run, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     Ok(written)
 }
 
+/// One line of the noise frontier: its name and its points `(lag ms, false peak N·m, noisy
+/// torque NRMSE)`.
+pub type FrontierLine = (String, Vec<(f64, f64, f64)>);
+
+/// Colours of the noise frontier's lines, in order.
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(30, 90, 220),
+    RGBColor(0, 150, 140),
+    RGBColor(120, 60, 200),
+    RGBColor(150, 150, 150),
+    RGBColor(0, 160, 0),
+    RGBColor(230, 140, 0),
+    RGBColor(0, 0, 0),
+    RGBColor(200, 0, 160),
+];
+
+/// The noise frontier (`smcspo noise-frontier`): per design line (through its λd values, given
+/// as `(lag ms, case I false peak N·m, case IV torque NRMSE with noise)`), the false peak
+/// against the lag (log scale) and the noisy torque NRMSE against the lag, with the targets:
+/// lag ≤ 30 ms and a false peak ≤ `peak_target` (N·m).
+pub fn write_frontier_plot(
+    series: &[FrontierLine],
+    peak_target: f64,
+    path: &Path,
+) -> Result<(), ReportError> {
+    ensure_font().map_err(|m| plot_err(path, m))?;
+    let pe = |e: DrawingAreaErrorKind<_>| plot_err(path, e);
+    let root = BitMapBackend::new(path, (1600, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(pe)?;
+    let body = root
+        .titled(
+            "Paper's noise: lag (case IV, no noise) against false estimates (case I) and noisy NRMSE (case IV)",
+            (FONT, 24),
+        )
+        .map_err(pe)?;
+    let areas = body.split_evenly((1, 2));
+    let all = || series.iter().flat_map(|(_, v)| v.iter());
+    let x_max = all().map(|p| p.0).fold(35.0f64, f64::max) * 1.05;
+    let (mut y_lo, mut y_hi) = (f64::INFINITY, 0.0f64);
+    for p in all() {
+        y_lo = y_lo.min(p.1);
+        y_hi = y_hi.max(p.1);
+    }
+    let (y_lo, y_hi) = (
+        (y_lo.min(peak_target) * 0.7).max(1e-6),
+        y_hi.max(peak_target) * 1.4,
+    );
+    let (mut n_lo, mut n_hi) = (f64::INFINITY, 0.15f64);
+    for p in all().filter(|p| p.2.is_finite()) {
+        n_lo = n_lo.min(p.2);
+        n_hi = n_hi.max(p.2);
+    }
+    let (n_lo, n_hi) = ((n_lo.min(0.15) * 0.7).max(1e-6), n_hi * 1.4);
+    let draw = |area: &DrawingArea<BitMapBackend, Shift>, left: bool| -> AreaResult<'_> {
+        let mut b = ChartBuilder::on(area);
+        b.margin(10)
+            .margin_right(25)
+            .x_label_area_size(45)
+            .y_label_area_size(80);
+        let style = |s: &FrontierLine, k: usize| (PALETTE[k % PALETTE.len()], s.0.contains("jump"));
+        if left {
+            let mut c = b
+                .caption("case I false peak |τ̂_ext| (N·m, log)", (FONT, 20))
+                .build_cartesian_2d(0.0..x_max, (y_lo..y_hi).log_scale())?;
+            c.configure_mesh()
+                .x_desc("lag, case IV without noise (ms)")
+                .y_desc("false peak (N·m)")
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 16))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()?;
+            c.draw_series(LineSeries::new(
+                [(0.0, peak_target), (30.0, peak_target)],
+                RED.stroke_width(2),
+            ))?
+            .label("target: ≤ 25 % of IV's true peak at lag ≤ 30 ms")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+            c.draw_series(LineSeries::new(
+                [(30.0, y_lo), (30.0, peak_target)],
+                RED.stroke_width(2),
+            ))?;
+            for (k, s) in series.iter().enumerate() {
+                let (col, thick) = style(s, k);
+                let st = col.stroke_width(if thick { 3 } else { 2 });
+                c.draw_series(LineSeries::new(s.1.iter().map(|p| (p.0, p.1)), st))?
+                    .label(s.0.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], st));
+                c.draw_series(s.1.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
+            }
+            c.configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(150, 150, 150))
+                .label_font((FONT, 14))
+                .draw()
+        } else {
+            let mut c = b
+                .caption(
+                    "case IV torque NRMSE with the paper's noise (log)",
+                    (FONT, 20),
+                )
+                .build_cartesian_2d(0.0..x_max, (n_lo..n_hi).log_scale())?;
+            c.configure_mesh()
+                .x_desc("lag, case IV without noise (ms)")
+                .y_desc("torque NRMSE")
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 16))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()?;
+            c.draw_series(LineSeries::new(
+                [(0.0, 0.15), (x_max, 0.15)],
+                RED.stroke_width(1),
+            ))?
+            .label("0.15: the noisy target of cases II-IV")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(1)));
+            for (k, s) in series.iter().enumerate() {
+                let (col, thick) = style(s, k);
+                let st = col.stroke_width(if thick { 3 } else { 2 });
+                c.draw_series(LineSeries::new(s.1.iter().map(|p| (p.0, p.2)), st))?;
+                c.draw_series(s.1.iter().map(|p| Circle::new((p.0, p.2), 4, col.filled())))?;
+            }
+            c.configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(150, 150, 150))
+                .label_font((FONT, 14))
+                .draw()
+        }
+    };
+    draw(&areas[0], true).map_err(pe)?;
+    draw(&areas[1], false).map_err(pe)?;
+    root.present().map_err(pe)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
