@@ -72,6 +72,8 @@ struct RunSpec<'a> {
     seed: u64,
     duration_s: Option<f64>,
     params: DetectionParams,
+    /// `control.jump_rejection.enabled` (docs/noise.md).
+    jump: bool,
 }
 
 /// The closed loop of `closed_loop::run` (the simulator in lockstep, the supervised
@@ -80,6 +82,7 @@ struct RunSpec<'a> {
 fn run(spec: &RunSpec) -> Outcome {
     let mut setup = scenario::setup(spec.case, None, None).unwrap();
     setup.sim.noise.seed = spec.seed;
+    setup.control.jump_rejection.enabled = spec.jump;
     let opts = LoopOptions {
         estimator: Some(spec.estimator),
         noise: Some(spec.noise),
@@ -203,6 +206,7 @@ fn spec(case: &str, estimator: EstimatorKind, noise: bool) -> RunSpec<'_> {
         seed: 0,
         duration_s: None,
         params: DetectionParams::default(),
+        jump: false,
     }
 }
 
@@ -486,6 +490,43 @@ fn trade_off_table() {
                     "  joint {j}: first above {GRID:?} after the start: {:.3?}",
                     o.first_above[j]
                 );
+            }
+        }
+    }
+}
+
+/// The same measurements with jump rejection on: case I's noise (3 seeds x 600 s) and the
+/// delays of case III and of paper_III (its stiff contact: the force rises in milliseconds).
+#[test]
+#[ignore]
+fn trade_off_table_with_jump_rejection() {
+    let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
+    let mut peak = vec![0.0f64; 6];
+    for seed in [0, 1, 2] {
+        let mut s = spec("I", SPO, true);
+        s.seed = seed;
+        s.jump = true;
+        s.duration_s = Some(600.0);
+        let o = run(&s);
+        for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
+            *pk = pk.max(o.free_peak[j]);
+            for (l, f) in lg.iter_mut().zip(&o.free_longest[j]) {
+                *l = l.max(*f);
+            }
+        }
+    }
+    println!("jump rejection, case I, noise, 3 x 600 s: peak |τ̂| per joint {peak:.3?}");
+    for (j, l) in longest.iter().enumerate() {
+        println!("  joint {j}: longest above {GRID:?}: {l:.3?}");
+    }
+    for case in ["III", "paper_III"] {
+        for noise in [false, true] {
+            let mut s = spec(case, SPO, noise);
+            s.jump = true;
+            let o = run(&s);
+            println!("{case} noise {noise}: contact start {:?}", o.contact_start);
+            for j in [0, 3] {
+                println!("  joint {j}: first above {GRID:?}: {:.3?}", o.first_above[j]);
             }
         }
     }
