@@ -303,6 +303,7 @@ fn finish(
         sim.world().params().noise.enabled,
     );
     meta.mode = mode;
+    meta.jump_rejection = p.jump_rejection.enabled;
     if let Some(s) = opts.settle_s {
         meta.settle_s = s;
     }

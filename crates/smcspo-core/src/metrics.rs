@@ -87,6 +87,9 @@ pub struct Metrics {
     /// between and after forces, so it includes the estimate's decay once a force is gone;
     /// `null` if the run has no arm or no such sample.
     pub free_peak_wrench_n: Option<f64>,
+    /// [`RunMeta::jump_rejection`](super::record::RunMeta::jump_rejection).
+    #[serde(default)]
+    pub jump_rejection: bool,
     /// RMS over joints and window samples of the perturbation error `psi_est − psi_true`
     /// (rad/s², eq 22 against eq 30's ψ, [`crate::perturbation`]), over the samples that carry
     /// both; `null` if none does (the perturbation was not recorded).
@@ -219,6 +222,7 @@ pub fn compute_metrics(run: &Run) -> Result<Metrics, MetricsError> {
         scenario: run.meta.scenario.clone(),
         estimator: run.meta.estimator.clone(),
         mode: run.meta.mode.clone(),
+        jump_rejection: run.meta.jump_rejection,
         decoupling: run.meta.decoupling.clone(),
         noise: run.meta.noise,
         duration_s: samples.last().map_or(0.0, |s| s.t),
@@ -496,6 +500,7 @@ mod tests {
                 "free_peak_nm",
                 "mode",
                 "free_peak_wrench_n",
+                "jump_rejection",
                 "psi_rmse",
                 "psi_nrmse",
                 "psi_lag_s"

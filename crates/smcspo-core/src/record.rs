@@ -103,6 +103,8 @@ pub struct RunMeta {
     /// `control` (our controller drives), or `observe/<plant controller>` (the robot's own
     /// controller drives, ours estimates).
     pub mode: String,
+    /// Whether the controller's jump rejection was on (`control.jump_rejection`).
+    pub jump_rejection: bool,
 }
 
 impl RunMeta {
@@ -120,6 +122,7 @@ impl RunMeta {
             noise,
             settle_s: DEFAULT_SETTLE_S,
             mode: "control".into(),
+            jump_rejection: false,
         }
     }
 

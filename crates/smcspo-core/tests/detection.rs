@@ -526,7 +526,10 @@ fn trade_off_table_with_jump_rejection() {
             let o = run(&s);
             println!("{case} noise {noise}: contact start {:?}", o.contact_start);
             for j in [0, 3] {
-                println!("  joint {j}: first above {GRID:?}: {:.3?}", o.first_above[j]);
+                println!(
+                    "  joint {j}: first above {GRID:?}: {:.3?}",
+                    o.first_above[j]
+                );
             }
         }
     }

@@ -149,6 +149,11 @@ fn offline(preset: &str, estimator: EstimatorKind, noise: bool) -> smcspo_core::
     offline_at(preset, estimator, noise, None)
 }
 
+/// [`offline`] with jump rejection on (docs/noise.md).
+fn offline_jump(preset: &str, estimator: EstimatorKind) -> smcspo_core::metrics::Metrics {
+    offline_with(preset, estimator, true, None, true)
+}
+
 /// [`offline`] with the observer bandwidth λd (rad/s) of every joint set.
 fn offline_at(
     preset: &str,
@@ -156,12 +161,23 @@ fn offline_at(
     noise: bool,
     lambda_d: Option<f64>,
 ) -> smcspo_core::metrics::Metrics {
+    offline_with(preset, estimator, noise, lambda_d, false)
+}
+
+fn offline_with(
+    preset: &str,
+    estimator: EstimatorKind,
+    noise: bool,
+    lambda_d: Option<f64>,
+    jump: bool,
+) -> smcspo_core::metrics::Metrics {
     use smcspo_core::closed_loop::{self, LoopOptions};
     use smcspo_core::sim::PlantControlKind;
     let mut setup = scenario::setup(preset, None, None).unwrap();
     if let Some(l) = lambda_d {
         setup.control.design.lambda_d = l;
     }
+    setup.control.jump_rejection.enabled = jump;
     let opts = LoopOptions {
         estimator: Some(estimator),
         noise: Some(noise),
@@ -230,4 +246,26 @@ fn at_a_lower_bandwidth_the_spo_meets_every_observe_target_on_both_robots() {
         default > 0.15,
         "the default design misses it on Baxter ({default}): docs say so"
     );
+}
+
+/// With jump rejection the shipped design (λd = 120 rad/s) meets the noise target in observe
+/// mode on both robots, both estimators, at the no-noise lag.
+#[test]
+fn with_jump_rejection_observe_meets_the_noise_target_on_both_robots() {
+    for preset in ["IV", "baxter"] {
+        for est in [EstimatorKind::Spo, EstimatorKind::Momentum] {
+            let m = offline_jump(preset, est);
+            let (t, lag) = (m.torque_nrmse.unwrap(), m.lag_s.unwrap());
+            println!(
+                "{preset} {} noise + jump rejection: torque {t:.4} lag {lag:.3}",
+                est.as_str()
+            );
+            assert!(m.jump_rejection && m.noise);
+            assert!(
+                t <= 0.05 && lag <= 0.03 + 1e-12,
+                "{preset} {}: {m:?}",
+                est.as_str()
+            );
+        }
+    }
 }

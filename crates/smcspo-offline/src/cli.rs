@@ -515,14 +515,17 @@ pub const OBSERVE_PLANTS: [(PlantControlKind, f64); 2] = [
     (PlantControlKind::PdGravity, 5.0),
 ];
 
-/// Observe mode: every preset of [`OBSERVE_PRESETS`] × [`OBSERVE_PLANTS`] × noise ×
-/// estimator, `model` decoupling (the `paper` one would estimate gravity as external torque).
+/// Observe mode: every preset of [`OBSERVE_PRESETS`] × [`OBSERVE_PLANTS`] × noise (off, on,
+/// on with jump rejection) × estimator, `model` decoupling (the `paper` one would estimate
+/// gravity as external torque).
 pub fn observe_table_runs(params: Option<&Path>) -> Result<Vec<Metrics>, String> {
     let mut rows = Vec::new();
     for name in OBSERVE_PRESETS {
-        let setup = scenario::setup(name, None, params)?;
+        let base = scenario::setup(name, None, params)?;
         for (plant, bandwidth) in OBSERVE_PLANTS {
-            for noise in [false, true] {
+            for (noise, jump) in [(false, false), (true, false), (true, true)] {
+                let mut setup = base.clone();
+                setup.control.jump_rejection.enabled = jump;
                 for estimator in [EstimatorKind::Spo, EstimatorKind::Momentum] {
                     let opts = LoopOptions {
                         estimator: Some(estimator),

@@ -111,17 +111,26 @@ pub fn observe_table(metrics: &[Metrics]) -> String {
     out.push_str("|---|---|---|");
     out.push_str(&"---:|".repeat(9));
     out.push('\n');
-    let mut keys: Vec<(&str, &str, bool)> = Vec::new();
+    let mut keys: Vec<(&str, &str, bool, bool)> = Vec::new();
     for m in metrics {
-        let k = (m.scenario.as_str(), m.mode.as_str(), m.noise);
+        let k = (
+            m.scenario.as_str(),
+            m.mode.as_str(),
+            m.noise,
+            m.jump_rejection,
+        );
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
-    for (scenario, mode, noise) in keys {
+    for (scenario, mode, noise, jump) in keys {
         let of = |est: &str| {
             metrics.iter().find(|m| {
-                m.scenario == scenario && m.mode == mode && m.noise == noise && m.estimator == est
+                m.scenario == scenario
+                    && m.mode == mode
+                    && m.noise == noise
+                    && m.jump_rejection == jump
+                    && m.estimator == est
             })
         };
         let (spo, mo) = (of("spo"), of("momentum"));
@@ -146,7 +155,12 @@ pub fn observe_table(metrics: &[Metrics]) -> String {
             "| {} | {} | {} | {} | {} | {} |",
             text(scenario),
             text(mode.strip_prefix("observe/").unwrap_or(mode)),
-            if noise { "on" } else { "off" },
+            match (noise, jump) {
+                (false, false) => "off",
+                (false, true) => "off, jump rejection",
+                (true, false) => "on",
+                (true, true) => "on, jump rejection",
+            },
             tracking,
             cells(spo).join(" | "),
             cells(mo).join(" | "),
@@ -160,7 +174,9 @@ const OBSERVE_LEGEND: &str = "
 Observe mode: the simulator's built-in controller drives the robot along the scenario's
 reference; SMCSPO's estimators see the published positions and the efforts the plant applied,
 and command nothing. Model decoupling, exact model. Metrics as in the control table (over
-t ≥ t0 = 1 s); **tracking RMS** is that of the robot's own controller.
+t ≥ t0 = 1 s); **tracking RMS** is that of the robot's own controller. **jump rejection**:
+the estimators' measurement with the noise's steps taken out (`control.jump_rejection`,
+docs/noise.md), an option beside the paper's observer.
 ";
 
 /// Writes [`markdown_table`] to `path`.
@@ -215,6 +231,7 @@ mod tests {
             lag_s: force.then_some(0.012),
             free_peak_nm: Some(f64::NAN),
             free_peak_wrench_n: Some(0.25),
+            jump_rejection: false,
             psi_rmse: Some(0.5),
             psi_nrmse: force.then_some(0.0125),
             psi_lag_s: force.then_some(0.0255),
