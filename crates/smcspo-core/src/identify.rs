@@ -608,20 +608,7 @@ pub fn identify(
         }
         let used = params_of(&inertia);
         pay_used[10 * p..10 * p + 10].copy_from_slice(&used);
-        let ic = inertia.inertia_com;
-        payload.push(Payload {
-            link: pr.link.clone(),
-            mass: inertia.mass,
-            com: [inertia.com.x, inertia.com.y, inertia.com.z],
-            inertia: [
-                ic[(0, 0)],
-                ic[(0, 1)],
-                ic[(0, 2)],
-                ic[(1, 1)],
-                ic[(1, 2)],
-                ic[(2, 2)],
-            ],
-        });
+        payload.push(Payload::from_inertia(pr.link.clone(), &inertia));
     }
 
     // Residual with what is written out.

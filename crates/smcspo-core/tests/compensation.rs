@@ -3,22 +3,15 @@
 //! tare at rest zeroes what is left, until the arm moves. The plant here is the simulator with
 //! friction and with a payload merged into its own model (the controller keeps the URDF's).
 
+mod common;
+
 use smcspo_core::control::{estimator::EstimatorKind, Controller, TareError};
-use smcspo_core::friction::Friction;
 use smcspo_core::model::{Model, Payload};
 use smcspo_core::params::PerJoint;
 use smcspo_core::scenario::{self, Setup};
 use smcspo_core::sim::World;
 
-/// The issue's friction: viscous 0.05 N m s/rad, Coulomb 0.1 N m over 0.05 rad/s.
-fn friction() -> Friction {
-    Friction {
-        viscous: PerJoint::Scalar(0.05),
-        coulomb: PerJoint::Scalar(0.1),
-        velocity_scale: 0.05,
-        ..Friction::default()
-    }
-}
+use common::issue_friction as friction;
 
 /// 0.1 kg, 1 cm out along the tip's x, on every arm's tip link.
 fn payloads(model: &Model) -> Vec<Payload> {

@@ -4,13 +4,13 @@
 //! friction and the payload that explain the torques, and the controller given them must
 //! estimate as on a plant equal to its model.
 
+mod common;
+
 use smcspo_core::closed_loop::{self, LoopOptions};
 use smcspo_core::control::estimator::EstimatorKind;
-use smcspo_core::friction::Friction;
 use smcspo_core::identify::{self, Excitation, IdentifyOptions};
 use smcspo_core::metrics::{compute_metrics, Metrics};
 use smcspo_core::model::{Model, Payload};
-use smcspo_core::params::PerJoint;
 use smcspo_core::scenario;
 use smcspo_core::sim::World;
 
@@ -19,25 +19,15 @@ use smcspo_core::sim::World;
 fn plant_bodies(model: &Model) -> Vec<Payload> {
     let mut out = Vec::new();
     for c in &model.chains {
-        let b = c.bodies.last().unwrap();
-        let ic = b.inertia_com * 0.1;
-        out.push(Payload {
-            link: model
-                .link_names()
-                .find(|l| l.ends_with("link_3") && l.starts_with(&c.name))
-                .unwrap()
-                .to_string(),
-            mass: 0.1 * b.mass,
-            com: [b.com.x, b.com.y, b.com.z],
-            inertia: [
-                ic[(0, 0)],
-                ic[(0, 1)],
-                ic[(0, 2)],
-                ic[(1, 1)],
-                ic[(1, 2)],
-                ic[(2, 2)],
-            ],
-        });
+        let mut tenth = *c.bodies.last().unwrap();
+        tenth.mass *= 0.1;
+        tenth.inertia_com *= 0.1;
+        let link3 = model
+            .link_names()
+            .find(|l| l.ends_with("link_3") && l.starts_with(&c.name))
+            .unwrap()
+            .to_string();
+        out.push(Payload::from_inertia(link3, &tenth));
         out.push(Payload {
             link: c.tip_link.clone(),
             mass: 0.1,
@@ -48,14 +38,7 @@ fn plant_bodies(model: &Model) -> Vec<Payload> {
     out
 }
 
-fn friction() -> Friction {
-    Friction {
-        viscous: PerJoint::Scalar(0.05),
-        coulomb: PerJoint::Scalar(0.1),
-        velocity_scale: 0.05,
-        ..Friction::default()
-    }
-}
+use common::issue_friction as friction;
 
 #[test]
 fn identification_finds_the_friction_and_the_payload() {

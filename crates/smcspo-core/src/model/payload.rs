@@ -29,6 +29,25 @@ pub struct Payload {
 }
 
 impl Payload {
+    /// The payload of a body's mass, centre of mass and inertia about it (in `link`'s frame):
+    /// the inverse of [`Payload::inertia_in_link`].
+    pub fn from_inertia(link: impl Into<String>, body: &Inertia) -> Payload {
+        let (c, i) = (body.com, body.inertia_com);
+        Payload {
+            link: link.into(),
+            mass: body.mass,
+            com: [c.x, c.y, c.z],
+            inertia: [
+                i[(0, 0)],
+                i[(0, 1)],
+                i[(0, 2)],
+                i[(1, 1)],
+                i[(1, 2)],
+                i[(2, 2)],
+            ],
+        }
+    }
+
     /// The payload's inertia in its link's frame, if physical ([`check_inertia`]); `key`
     /// prefixes the message.
     pub fn inertia_in_link(&self, key: &str) -> Result<Inertia, ParamError> {

@@ -462,84 +462,87 @@ pub fn write_frontier_plot(
         n_hi = n_hi.max(p.2);
     }
     let (n_lo, n_hi) = ((n_lo.min(0.15) * 0.7).max(1e-6), n_hi * 1.4);
-    let draw = |area: &DrawingArea<BitMapBackend, Shift>, left: bool| -> AreaResult<'_> {
-        let mut b = ChartBuilder::on(area);
-        b.margin(10)
+    // One panel: y = pick(point) on a log axis over `range`, with target lines (the first
+    // one labelled) and, if `legend`, the designs' names.
+    type Pick = fn(&(f64, f64, f64)) -> f64;
+    struct PanelSpec<'s> {
+        caption: &'s str,
+        y_desc: &'s str,
+        range: (f64, f64),
+        pick: Pick,
+        targets: Vec<[(f64, f64); 2]>,
+        target_label: &'s str,
+        legend: bool,
+    }
+    let draw = |area: &DrawingArea<BitMapBackend, Shift>, p: &PanelSpec| -> AreaResult<'_> {
+        let mut c = ChartBuilder::on(area)
+            .margin(10)
             .margin_right(25)
             .x_label_area_size(45)
-            .y_label_area_size(80);
-        let style = |s: &FrontierLine, k: usize| (PALETTE[k % PALETTE.len()], s.0.contains("jump"));
-        if left {
-            let mut c = b
-                .caption("case I false peak |τ̂_ext| (N·m, log)", (FONT, 20))
-                .build_cartesian_2d(0.0..x_max, (y_lo..y_hi).log_scale())?;
-            c.configure_mesh()
-                .x_desc("lag, case IV without noise (ms)")
-                .y_desc("false peak (N·m)")
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
-            c.draw_series(LineSeries::new(
-                [(0.0, peak_target), (30.0, peak_target)],
-                RED.stroke_width(2),
-            ))?
-            .label("target: ≤ 25 % of IV's true peak at lag ≤ 30 ms")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-            c.draw_series(LineSeries::new(
-                [(30.0, y_lo), (30.0, peak_target)],
-                RED.stroke_width(2),
-            ))?;
-            for (k, s) in series.iter().enumerate() {
-                let (col, thick) = style(s, k);
-                let st = col.stroke_width(if thick { 3 } else { 2 });
-                c.draw_series(LineSeries::new(s.1.iter().map(|p| (p.0, p.1)), st))?
+            .y_label_area_size(80)
+            .caption(p.caption, (FONT, 20))
+            .build_cartesian_2d(0.0..x_max, (p.range.0..p.range.1).log_scale())?;
+        c.configure_mesh()
+            .x_desc("lag, case IV without noise (ms)")
+            .y_desc(p.y_desc)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 16))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        let target = RED.stroke_width(2);
+        for (i, t) in p.targets.iter().enumerate() {
+            let drawn = c.draw_series(LineSeries::new(t.iter().copied(), target))?;
+            if i == 0 {
+                drawn
+                    .label(p.target_label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], target));
+            }
+        }
+        for (k, s) in series.iter().enumerate() {
+            let col = PALETTE[k % PALETTE.len()];
+            let st = col.stroke_width(if s.0.contains("jump") { 3 } else { 2 });
+            let drawn =
+                c.draw_series(LineSeries::new(s.1.iter().map(|q| (q.0, (p.pick)(q))), st))?;
+            if p.legend {
+                drawn
                     .label(s.0.as_str())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], st));
-                c.draw_series(s.1.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))?;
             }
-            c.configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(150, 150, 150))
-                .label_font((FONT, 14))
-                .draw()
-        } else {
-            let mut c = b
-                .caption(
-                    "case IV torque NRMSE with the paper's noise (log)",
-                    (FONT, 20),
-                )
-                .build_cartesian_2d(0.0..x_max, (n_lo..n_hi).log_scale())?;
-            c.configure_mesh()
-                .x_desc("lag, case IV without noise (ms)")
-                .y_desc("torque NRMSE")
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 16))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()?;
-            c.draw_series(LineSeries::new(
-                [(0.0, 0.15), (x_max, 0.15)],
-                RED.stroke_width(1),
-            ))?
-            .label("0.15: the noisy target of cases II-IV")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(1)));
-            for (k, s) in series.iter().enumerate() {
-                let (col, thick) = style(s, k);
-                let st = col.stroke_width(if thick { 3 } else { 2 });
-                c.draw_series(LineSeries::new(s.1.iter().map(|p| (p.0, p.2)), st))?;
-                c.draw_series(s.1.iter().map(|p| Circle::new((p.0, p.2), 4, col.filled())))?;
-            }
-            c.configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(150, 150, 150))
-                .label_font((FONT, 14))
-                .draw()
+            c.draw_series(
+                s.1.iter()
+                    .map(|q| Circle::new((q.0, (p.pick)(q)), 4, col.filled())),
+            )?;
         }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(150, 150, 150))
+            .label_font((FONT, 14))
+            .draw()
     };
-    draw(&areas[0], true).map_err(pe)?;
-    draw(&areas[1], false).map_err(pe)?;
+    let left = PanelSpec {
+        caption: "case I false peak |τ̂_ext| (N·m, log)",
+        y_desc: "false peak (N·m)",
+        range: (y_lo, y_hi),
+        pick: |q| q.1,
+        targets: vec![
+            [(0.0, peak_target), (30.0, peak_target)],
+            [(30.0, y_lo), (30.0, peak_target)],
+        ],
+        target_label: "target: ≤ 25 % of IV's true peak at lag ≤ 30 ms",
+        legend: true,
+    };
+    let right = PanelSpec {
+        caption: "case IV torque NRMSE with the paper's noise (log)",
+        y_desc: "torque NRMSE",
+        range: (n_lo, n_hi),
+        pick: |q| q.2,
+        targets: vec![[(0.0, 0.15), (x_max, 0.15)]],
+        target_label: "0.15: the noisy target of cases II-IV",
+        legend: false,
+    };
+    draw(&areas[0], &left).map_err(pe)?;
+    draw(&areas[1], &right).map_err(pe)?;
     root.present().map_err(pe)
 }
 
