@@ -1,8 +1,9 @@
 //! The closed loop in one process: the simulator's loop in lockstep ([`SimLoop`]) hands each
 //! measured state to the supervised controller ([`Supervisor`]), whose command goes back to it:
 //! the same state machines the simulator node and the controller node run, with memory instead
-//! of DDS in between. The measurement at `t` gives the command applied over `[t, t + period)`,
-//! as in the nodes' lockstep mode.
+//! of DDS in between. The measurement at `t` gives the command held over `[t, t + period)`,
+//! as in the nodes' lockstep mode; with `sim.actuator` the joint torque is that command
+//! through the actuator's lag and ripple, not the command itself.
 //!
 //! In observe mode ([`Mode::Observe`]) the robot's own controller drives instead: the
 //! simulator's built-in controller ([`PlantController`]) follows the scenario's reference, and

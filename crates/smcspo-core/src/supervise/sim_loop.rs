@@ -30,7 +30,9 @@
 //! controller drives) and trajectories go to it ([`SimLoop::set_trajectory`]).
 //!
 //! Whoever drives, the effort in the state stamped `t_{k+1}` is the torque applied over
-//! `[t_k, t_{k+1}]`, as a real robot's measured effort is.
+//! `[t_k, t_{k+1}]`, as a real robot's measured effort is. With an actuator model
+//! (`sim.actuator`: a first-order lag, ripple) the torque varies over the interval and the
+//! effort is its value at the stamp, as a sampled torque sensor or current reading gives it.
 
 use crate::reference::{Trajectory, TrajectoryError};
 use crate::sim::{PlantController, SimError, World};
