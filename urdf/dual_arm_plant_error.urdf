@@ -83,7 +83,7 @@
     <parent link="left_link_3"/><child link="left_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 0.9636 m apart the pads touch when the reference reaches 37 degrees (tip x = -0.1404 + 0.2 sin r = -0.02 m: r = 37.0 deg, docs/geometry.md) -->
   <link name="left_ee">
     <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
     <collision><geometry><sphere radius="0.02"/></geometry></collision>
@@ -168,7 +168,7 @@
     <parent link="right_link_3"/><child link="right_ee"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
   </joint>
-  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 1.08 m apart the pads touch when the reference reaches 37 degrees -->
+  <!-- end-effector frame at the tip of link 3; the contact pad is a 2 cm radius sphere centred on it: with the bases 0.9636 m apart the pads touch when the reference reaches 37 degrees (tip x = -0.1404 + 0.2 sin r = -0.02 m: r = 37.0 deg, docs/geometry.md) -->
   <link name="right_ee">
     <visual><geometry><sphere radius="0.02"/></geometry><material name="red"/></visual>
     <collision><geometry><sphere radius="0.02"/></geometry></collision>
