@@ -63,3 +63,26 @@ def test_free_motion_with_noise_raises_nothing(start_nodes, peer):
         assert not any(v), (t, v.count(True))
     assert " detected on arm " not in ctl.stderr(), ctl.stderr()[-3000:]
     assert ctl.running() and sim.running()
+
+
+def test_jump_rejection_over_dds_keeps_the_noise_out_of_the_estimate(start_nodes, peer):
+    """`jump_rejection:=true` on the controller, the paper's noise on the simulator, case I
+    (free motion) in real time: the published external torque stays far below the paper's
+    observer's spikes (1.1 N m offline; docs/noise.md), and nothing is detected."""
+    from sensor_msgs.msg import JointState
+    got = collect_levels(peer)
+    peaks = []
+    peer.node.create_subscription(
+        JointState, "/external_torque",
+        lambda m: peaks.append(max(abs(x) for x in m.effort)), RELIABLE)
+    ctl, sim = start_nodes(
+        ctl_args=("--ros-args", "-p", "scenario:=I", "-p", "jump_rejection:=true"),
+        sim_args=("--ros-args", "-p", "scenario:=I", "-p", "noise:=true"))
+    peer.spin_for(6.0)
+    assert len(peaks) > 1000, len(peaks)
+    # The first 0.5 s hold the warm-up and the first draws' settling.
+    peak = max(peaks[500:])
+    print(f"jump rejection over DDS, case I with noise: peak |τ̂_ext| {peak:.3f} N m")
+    assert peak < 0.3, peak
+    assert not any(x for v in got.values() for x in v), got
+    assert ctl.running() and sim.running()

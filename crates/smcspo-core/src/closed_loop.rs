@@ -213,8 +213,14 @@ pub fn run(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
 }
 
 /// The robot's own controller of an observe run: the option's, the setup's, or computed
-/// torque.
-pub fn plant_controller(setup: &Setup, opts: &LoopOptions) -> Result<PlantController, String> {
+/// torque. It knows the plant's own model (`sim.plant_urdf`'s, when given), as a robot's
+/// controller knows its robot and as the simulator node builds it; our estimators keep the
+/// setup's.
+pub fn plant_controller(
+    setup: &Setup,
+    opts: &LoopOptions,
+    plant: &crate::model::Model,
+) -> Result<PlantController, String> {
     let mut p = setup.sim.plant_controller.clone();
     if let Some(k) = opts.plant {
         p.kind = k;
@@ -225,7 +231,7 @@ pub fn plant_controller(setup: &Setup, opts: &LoopOptions) -> Result<PlantContro
     if let Some(b) = opts.plant_bandwidth_hz {
         p.bandwidth_hz = b;
     }
-    PlantController::new(&setup.model, &p, &setup.control.reference).map_err(|e| e.to_string())
+    PlantController::new(plant, &p, &setup.control.reference).map_err(|e| e.to_string())
 }
 
 /// Observe mode: the simulator's built-in controller drives in real time (a tick per control
@@ -238,7 +244,7 @@ fn run_observed(setup: &Setup, opts: &LoopOptions) -> Result<Run, String> {
         ..opts.clone()
     };
     let (world, ctl) = build(setup, &opts)?;
-    let pc = plant_controller(setup, &opts)?;
+    let pc = plant_controller(setup, &opts, world.model())?;
     let kind = pc.kind();
     let bandwidth = pc.params().bandwidth_hz;
     let (steps_per_publish, period, cycles) = schedule(setup, &opts, &world);
