@@ -367,6 +367,8 @@ def stale_run(peer, pub, names, pos, rec, silence: bool, ignore, live: bool = Fa
     times = {}
 
     def hook(k, ns, answers):
+        if k == 0:
+            times["first_sent"] = LAST_SENT[0]
         if silence and k == K_STOP:
             times["sent"] = LAST_SENT[0]  # the controller took it after this
             times["stop"] = time.monotonic()
@@ -385,6 +387,9 @@ def stale_run(peer, pub, names, pos, rec, silence: bool, ignore, live: bool = Fa
                        lambda k, e: silence and k > K_STOP + 1 and ignore(e), stale_stamp(live))
     peer.spin_for(0.2)
     stale_run.wall = (times.get("stop_wall"), times.get("resume_wall"))
+    # Until the stream's first message the controller is still stale from the run before (a
+    # reset does not end that; a measurement does): its safe ticks then are right.
+    stale_run.first_sent = times.get("first_sent")
     return answers, times.get("sent"), times.get("stop"), times.get("resume")
 
 
@@ -444,7 +449,9 @@ def test_stale_input_gives_the_safe_command_then_resumes(spawn_rust, peer, safe)
 
     # Before the silence: the same commands, and never the safe one.
     assert answers[:K_STOP + 1] == clean[:K_STOP + 1]
-    before = [(t, e) for t, e in rec.efforts[n_eff:] if t <= t_stop]
+    # From the stream's first message on (before it the controller is rightly still stale from
+    # the first run; one tick may cross that message, as lockstep() says).
+    before = [(t, e) for t, e in rec.efforts[n_eff:] if stale_run.first_sent <= t <= t_stop]
     assert not any(is_safe(e) for _, e in before[1:]), "a safe command while the input was fresh"
 
     # The silence: the safe command, exactly, from state_timeout after the last message on,

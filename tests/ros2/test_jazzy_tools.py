@@ -147,7 +147,10 @@ def test_outputs_qos_by_parameter(spawn_rust, peer):
     late = peer.collect(JointState, "/desired_joint_states",
                         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    peer.spin_for(2.0)
+    # Discovery and the history's delivery take longer on a loaded machine (CI builds the
+    # colcon workspace meanwhile): wait for them, then a little more for the rest.
+    peer.spin_until(lambda: len(late) >= 3, 15.0, "the late reader's transient-local history")
+    peer.spin_for(0.5)
     stamps = [m.header.stamp.nanosec // 1_000_000 for m in late]
     print(f"late transient-local reader got stamps {stamps}")
     # RustDDS 0.15 serves a late joiner the writer's retained history, not only its last
