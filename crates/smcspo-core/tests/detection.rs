@@ -454,6 +454,30 @@ fn thresholds_are_checked_against_the_model() {
 
 // --- the trade-off (a measurement, not a check) --------------------------------------------
 
+/// Case I with the paper's noise, 3 seeds x 600 s: per joint the peak |τ̂| and its longest
+/// stretch above each level of [`GRID`], printed under `label`.
+fn print_noise_stretches(label: &str, est: EstimatorKind, jump: bool) {
+    let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
+    let mut peak = vec![0.0f64; 6];
+    for seed in [0, 1, 2] {
+        let mut s = spec("I", est, true);
+        s.seed = seed;
+        s.jump = jump;
+        s.duration_s = Some(600.0);
+        let o = run(&s);
+        for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
+            *pk = pk.max(o.free_peak[j]);
+            for (l, f) in lg.iter_mut().zip(&o.free_longest[j]) {
+                *l = l.max(*f);
+            }
+        }
+    }
+    println!("{label} case I, noise, 3 x 600 s: peak |τ̂| per joint {peak:.3?}");
+    for (j, l) in longest.iter().enumerate() {
+        println!("  joint {j}: longest above {GRID:?}: {l:.3?}");
+    }
+}
+
 /// The distributions the thresholds were chosen from: per joint, case I with noise (10 min,
 /// three seeds): the peak of |τ̂| and its longest stretch above each level; case III: the first
 /// time |τ̂| exceeds each level after the contact's start.
@@ -461,24 +485,7 @@ fn thresholds_are_checked_against_the_model() {
 #[ignore]
 fn trade_off_table() {
     for est in [SPO, MOMENTUM] {
-        let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
-        let mut peak = vec![0.0f64; 6];
-        for seed in [0, 1, 2] {
-            let mut s = spec("I", est, true);
-            s.seed = seed;
-            s.duration_s = Some(600.0);
-            let o = run(&s);
-            for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
-                *pk = pk.max(o.free_peak[j]);
-                for (l, f) in lg.iter_mut().zip(&o.free_longest[j]) {
-                    *l = l.max(*f);
-                }
-            }
-        }
-        println!("{est:?} case I, noise, 3 x 600 s: peak |τ̂| per joint {peak:.3?}");
-        for (j, l) in longest.iter().enumerate() {
-            println!("  joint {j}: longest above {GRID:?}: {l:.3?}");
-        }
+        print_noise_stretches(&format!("{est:?}"), est, false);
         for noise in [false, true] {
             let o = run(&spec("III", est, noise));
             println!(
@@ -500,25 +507,7 @@ fn trade_off_table() {
 #[test]
 #[ignore]
 fn trade_off_table_with_jump_rejection() {
-    let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
-    let mut peak = vec![0.0f64; 6];
-    for seed in [0, 1, 2] {
-        let mut s = spec("I", SPO, true);
-        s.seed = seed;
-        s.jump = true;
-        s.duration_s = Some(600.0);
-        let o = run(&s);
-        for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
-            *pk = pk.max(o.free_peak[j]);
-            for (l, f) in lg.iter_mut().zip(&o.free_longest[j]) {
-                *l = l.max(*f);
-            }
-        }
-    }
-    println!("jump rejection, case I, noise, 3 x 600 s: peak |τ̂| per joint {peak:.3?}");
-    for (j, l) in longest.iter().enumerate() {
-        println!("  joint {j}: longest above {GRID:?}: {l:.3?}");
-    }
+    print_noise_stretches("jump rejection", SPO, true);
     for case in ["III", "paper_III"] {
         for noise in [false, true] {
             let mut s = spec(case, SPO, noise);
