@@ -4,7 +4,10 @@
 //! (tests/python/test_robot_models.py); here the merge is checked against a hand-built URDF in
 //! which the locked branch is replaced by fixed joints at the same position.
 
-use smcspo_core::model::{self, ChainData, LockError, Model};
+mod common;
+
+use common::dynamics;
+use smcspo_core::model::{self, LockError, Model};
 
 /// One revolute arm joint carrying a hand with two prismatic fingers (the second mimics the
 /// first, mirrored) and, past the tip, a revolute "wrist camera" branch.
@@ -46,15 +49,6 @@ fn gripper_urdf(finger_type: &str, finger_origin: &str) -> String {
 
 fn build(text: &str, arms: &[(&str, &str)]) -> Result<Model, model::ModelError> {
     model::build("test.urdf", text, arms, model::GRAVITY)
-}
-
-fn dynamics(m: &Model, q: &[f64], v: &[f64]) -> Vec<f64> {
-    let c = &m.chains[0];
-    let mut d = ChainData::new(c);
-    let mut out: Vec<f64> = model::crba(c, &mut d, q).iter().copied().collect();
-    out.extend(model::bias(c, &mut d, q, v).iter());
-    out.extend(model::jacobian(c, &mut d, q).iter());
-    out
 }
 
 fn close(a: &[f64], b: &[f64]) -> bool {

@@ -2,7 +2,10 @@
 //! link (an independent path through the loader), locked branches re-merge with them, and every
 //! refusal names the entry and why.
 
-use smcspo_core::model::{self, ChainData, Model, Payload};
+mod common;
+
+use common::dynamics;
+use smcspo_core::model::{self, Model, Payload};
 
 /// Two revolute joints about different axes, a hand fixed past the last, a tool frame on the
 /// hand, and optionally a payload link fixed to the tool frame at `payload_origin`.
@@ -35,15 +38,6 @@ fn arm_urdf(payload: Option<(&str, &str)>) -> String {
 
 fn build(text: &str) -> Model {
     model::build("test.urdf", text, &[("arm", "tool")], model::GRAVITY).unwrap()
-}
-
-fn dynamics(m: &Model, q: &[f64], v: &[f64]) -> Vec<f64> {
-    let c = &m.chains[0];
-    let mut d = ChainData::new(c);
-    let mut out: Vec<f64> = model::crba(c, &mut d, q).iter().copied().collect();
-    out.extend(model::bias(c, &mut d, q, v).iter());
-    out.extend(model::jacobian(c, &mut d, q).iter());
-    out
 }
 
 fn max_rel(a: &[f64], b: &[f64]) -> f64 {
