@@ -7,6 +7,7 @@
 //! `[angular; linear]`; the world frame is the URDF's root link; SI units.
 
 mod algorithms;
+pub mod pair;
 mod payload;
 pub mod spatial;
 pub mod urdf;

@@ -5,6 +5,7 @@
 use super::forces::{envelope, hunt_crossley};
 use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
 use crate::friction::FrictionModel;
+use crate::model::pair::{self, ChainPair, PairData};
 use crate::model::spatial::{stack, Pose};
 use crate::model::{self, Attach, ChainData, JointKind, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
@@ -211,6 +212,10 @@ struct Engine {
     /// after a step is both the last truth evaluation and the next step's first RK4 stage.
     fk_q: Vec<f64>,
     fk_valid: Vec<bool>,
+    /// Arms with the same number of joints, evaluated two at a time ([`model::pair`]): the
+    /// packed model, its workspace, and each arm's pair (`None`: on its own).
+    pairs: Vec<(ChainPair, PairData)>,
+    pair_of: Vec<Option<usize>>,
 }
 
 impl Engine {
@@ -218,19 +223,57 @@ impl Engine {
     #[inline]
     fn ensure_fk(&mut self, i: usize, q: &[f64]) {
         let r = self.off[i]..self.off[i + 1];
-        let q = &q[r.clone()];
-        let cached = &mut self.fk_q[r];
         if self.fk_valid[i]
-            && cached
+            && self.fk_q[r.clone()]
                 .iter()
-                .zip(q)
+                .zip(&q[r.clone()])
                 .all(|(a, b)| a.to_bits() == b.to_bits())
         {
             return;
         }
-        model::forward_kinematics(&self.model.chains[i], &mut self.data[i], q);
-        cached.copy_from_slice(q);
-        self.fk_valid[i] = true;
+        match self.pair_of[i] {
+            Some(p) => {
+                // Both arms of the pair at once (the other one's kinematics at q come free).
+                let (pr, pd) = &mut self.pairs[p];
+                let [a, b] = pr.arms;
+                let (ra, rb) = (self.off[a]..self.off[a + 1], self.off[b]..self.off[b + 1]);
+                let (lo, hi) = self.data.split_at_mut(b);
+                pair::forward_kinematics_pair(
+                    pr,
+                    pd,
+                    [&mut lo[a], &mut hi[0]],
+                    [&q[ra.clone()], &q[rb.clone()]],
+                );
+                self.fk_q[ra.clone()].copy_from_slice(&q[ra]);
+                self.fk_q[rb.clone()].copy_from_slice(&q[rb]);
+                self.fk_valid[a] = true;
+                self.fk_valid[b] = true;
+            }
+            None => {
+                model::forward_kinematics(&self.model.chains[i], &mut self.data[i], &q[r.clone()]);
+                self.fk_q[r.clone()].copy_from_slice(&q[r]);
+                self.fk_valid[i] = true;
+            }
+        }
+    }
+
+    /// Arm `i`'s wrenches as world-origin spatial forces per body into `f_bodies[i]` (the
+    /// kinematics current).
+    fn body_forces(&mut self, i: usize) {
+        let data = &self.data[i];
+        let last = self.model.chains[i].nv() - 1;
+        for (b, (f, w)) in self.f_bodies[i]
+            .iter_mut()
+            .zip(&self.arms[i].body)
+            .enumerate()
+        {
+            let reference = if b == last {
+                data.o_m_tip.trans
+            } else {
+                data.o_m_i[b].trans
+            };
+            *f = stack(&(w.torque + reference.cross(&w.force)), &w.force);
+        }
     }
 
     fn timings_mut(&mut self) -> impl Iterator<Item = &mut Timing> {
@@ -402,26 +445,54 @@ impl Engine {
                 *t += d;
             }
         }
-        for (i, chain) in self.model.chains.iter().enumerate() {
-            let r = self.off[i]..self.off[i + 1];
-            let a = &self.arms[i];
-            let (v, tau) = (&v[r.clone()], &self.tau[r.clone()]);
-            // `wrenches` has placed every arm at q.
-            let ddq = if a.inner_loaded {
-                let data = &self.data[i];
-                let last = chain.nv() - 1;
-                for (b, (f, w)) in self.f_bodies[i].iter_mut().zip(&a.body).enumerate() {
-                    let reference = if b == last {
-                        data.o_m_tip.trans
-                    } else {
-                        data.o_m_i[b].trans
-                    };
-                    *f = stack(&(w.torque + reference.cross(&w.force)), &w.force);
+        // `wrenches` has placed every arm at q (and every pair's workspace with them).
+        for p in 0..self.pairs.len() {
+            let [a, b] = self.pairs[p].0.arms;
+            for l in [a, b] {
+                if self.arms[l].loaded {
+                    self.body_forces(l);
                 }
-                model::aba_after_fk_bodies(chain, &mut self.data[i], v, tau, &self.f_bodies[i])
+            }
+            let (ra, rb) = (self.off[a]..self.off[a + 1], self.off[b]..self.off[b + 1]);
+            let f = |l: usize| self.arms[l].loaded.then_some(&self.f_bodies[l][..]);
+            let (fa, fb) = (f(a), f(b));
+            let (lo, hi) = out.split_at_mut(rb.start);
+            let (pr, pd) = &mut self.pairs[p];
+            pair::aba_pair(
+                pr,
+                pd,
+                [&v[ra.clone()], &v[rb.clone()]],
+                [&self.tau[ra.clone()], &self.tau[rb]],
+                [fa, fb],
+                [&mut lo[ra], &mut hi[..pr.nv()]],
+            );
+        }
+        for i in 0..self.model.chains.len() {
+            if self.pair_of[i].is_some() {
+                continue;
+            }
+            let r = self.off[i]..self.off[i + 1];
+            let chain = &self.model.chains[i];
+            let a = &self.arms[i];
+            let ddq = if a.inner_loaded {
+                self.body_forces(i);
+                let chain = &self.model.chains[i];
+                model::aba_after_fk_bodies(
+                    chain,
+                    &mut self.data[i],
+                    &v[r.clone()],
+                    &self.tau[r.clone()],
+                    &self.f_bodies[i],
+                )
             } else {
                 let w = a.loaded.then(|| a.body[chain.nv() - 1]);
-                model::aba_after_fk(chain, &mut self.data[i], v, tau, w.as_ref())
+                model::aba_after_fk(
+                    chain,
+                    &mut self.data[i],
+                    &v[r.clone()],
+                    &self.tau[r.clone()],
+                    w.as_ref(),
+                )
             };
             out[r].copy_from_slice(ddq.as_slice());
         }
@@ -750,6 +821,26 @@ impl World {
             .flat_map(|c| c.joints.iter().map(|j| j.limits.effort))
             .collect();
         let n_arms = model.chains.len();
+        // Pair the arms in order, each with the next unpaired arm of as many joints.
+        let mut pairs = Vec::new();
+        let mut pair_of = vec![None; n_arms];
+        for a in 0..n_arms {
+            if pair_of[a].is_some() {
+                continue;
+            }
+            for b in a + 1..n_arms {
+                if pair_of[b].is_some() {
+                    continue;
+                }
+                if let Some(p) = ChainPair::new([a, b], &model.chains[a], &model.chains[b]) {
+                    pair_of[a] = Some(pairs.len());
+                    pair_of[b] = Some(pairs.len());
+                    let pd = PairData::new(&p);
+                    pairs.push((p, pd));
+                    break;
+                }
+            }
+        }
         let eng = Engine {
             data: model.new_data(),
             off,
@@ -773,6 +864,8 @@ impl World {
             disturbance: vec![0.0; nv],
             fk_q: vec![0.0; nv],
             fk_valid: vec![false; n_arms],
+            pairs,
+            pair_of,
             model,
         };
         let nz = &params.noise;
@@ -1063,36 +1156,39 @@ impl World {
         } else {
             (&self.cmd, &self.cmd, &self.cmd)
         };
-        self.eng.accel(t, &self.q, &self.v, a0, &mut self.acc);
+        // Each stage's combination over slices of exactly n, so that it carries no bounds checks.
+        let (q, v) = (&self.q[..n], &self.v[..n]);
+        let (qs, vs, acc) = (&mut self.qs[..n], &mut self.vs[..n], &mut self.acc[..n]);
+        let (sum_q, sum_v) = (&mut self.sum_q[..n], &mut self.sum_v[..n]);
+        self.eng.accel(t, q, v, a0, acc);
         for i in 0..n {
-            self.sum_q[i] = self.v[i];
-            self.sum_v[i] = self.acc[i];
-            self.qs[i] = self.q[i] + hh * self.v[i];
-            self.vs[i] = self.v[i] + hh * self.acc[i];
+            sum_q[i] = v[i];
+            sum_v[i] = acc[i];
+            qs[i] = q[i] + hh * v[i];
+            vs[i] = v[i] + hh * acc[i];
         }
-        self.eng
-            .accel(t + hh, &self.qs, &self.vs, ah, &mut self.acc);
+        self.eng.accel(t + hh, qs, vs, ah, acc);
         for i in 0..n {
-            self.sum_q[i] += 2.0 * self.vs[i];
-            self.sum_v[i] += 2.0 * self.acc[i];
-            self.qs[i] = self.q[i] + hh * self.vs[i];
-            self.vs[i] = self.v[i] + hh * self.acc[i];
+            sum_q[i] += 2.0 * vs[i];
+            sum_v[i] += 2.0 * acc[i];
+            qs[i] = q[i] + hh * vs[i];
+            vs[i] = v[i] + hh * acc[i];
         }
-        self.eng
-            .accel(t + hh, &self.qs, &self.vs, ah, &mut self.acc);
+        self.eng.accel(t + hh, qs, vs, ah, acc);
         for i in 0..n {
-            self.sum_q[i] += 2.0 * self.vs[i];
-            self.sum_v[i] += 2.0 * self.acc[i];
-            self.qs[i] = self.q[i] + h * self.vs[i];
-            self.vs[i] = self.v[i] + h * self.acc[i];
+            sum_q[i] += 2.0 * vs[i];
+            sum_v[i] += 2.0 * acc[i];
+            qs[i] = q[i] + h * vs[i];
+            vs[i] = v[i] + h * acc[i];
         }
-        self.eng.accel(t + h, &self.qs, &self.vs, af, &mut self.acc);
+        self.eng.accel(t + h, qs, vs, af, acc);
         let h6 = h / 6.0;
+        let (q_new, v_new) = (&mut self.q_new[..n], &mut self.v_new[..n]);
         for i in 0..n {
-            self.sum_q[i] += self.vs[i];
-            self.sum_v[i] += self.acc[i];
-            self.q_new[i] = self.q[i] + h6 * self.sum_q[i];
-            self.v_new[i] = self.v[i] + h6 * self.sum_v[i];
+            sum_q[i] += vs[i];
+            sum_v[i] += acc[i];
+            q_new[i] = q[i] + h6 * sum_q[i];
+            v_new[i] = v[i] + h6 * sum_v[i];
         }
     }
 
