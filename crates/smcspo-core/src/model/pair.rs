@@ -202,6 +202,18 @@ fn mul3(a: &M3, b: &M3) -> M3 {
     out
 }
 
+/// `a bᵀ`, summed as `mul3(a, bᵀ)` would.
+#[inline(always)]
+fn mul3_bt(a: &M3, b: &M3) -> M3 {
+    let mut out = [F2::ZERO; 9];
+    for c in 0..3 {
+        for r in 0..3 {
+            out[3 * c + r] = a[r] * b[c] + a[3 + r] * b[3 + c] + a[6 + r] * b[6 + c];
+        }
+    }
+    out
+}
+
 #[inline(always)]
 fn dot6(a: &V6, b: &V6) -> F2 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
@@ -532,8 +544,7 @@ fn aba_impl(
         // I_c = (R I_b) Rᵀ.
         let m = mass_b[i];
         let com = add3(&mul3_vec(r, &com_b[i]), t);
-        let rt: M3 = arr(|k| r[3 * (k % 3) + k / 3]);
-        let ic = mul3(&mul3(r, &ic_b[i]), &rt);
+        let ic = mul3_bt(&mul3(r, &ic_b[i]), r);
         // cᵢ = vᵢ × vⱼ, pᵢ = vᵢ ×* (Iᵢ vᵢ) with Iᵢ vᵢ = [I_c ω + c × h; h], h = m (v − c × ω).
         let (wi, vo) = split(&vi);
         let (wj, vjl) = split(&vj);
@@ -582,13 +593,18 @@ fn aba_impl(
         d[i] = di;
         u[i] = ti;
         if i > 0 {
+            // Iᵃ − U Uᵀ / D, and its product with cᵢ in the same sweep over the columns (the
+            // sums in mul6's order).
+            let mut iac = [F2::ZERO; 6];
             for col in 0..6 {
                 let uc = ui[col] / di;
+                let xc = c[i][col];
                 for row in 0..6 {
-                    ia[6 * col + row] -= ui[row] * uc;
+                    let e = ia[6 * col + row] - ui[row] * uc;
+                    ia[6 * col + row] = e;
+                    iac[row] += e * xc;
                 }
             }
-            let iac = mul6(&ia, &c[i]);
             let ud = ti / di;
             pc = arr(|k| pai[k] + iac[k] + ui[k] * ud);
         }

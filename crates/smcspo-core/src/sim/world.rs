@@ -197,6 +197,8 @@ struct Engine {
     joint_profiles: Vec<JointProfile>,
     live: Vec<LiveWrench>,
     friction: FrictionModel,
+    /// Every friction coefficient is zero.
+    frictionless: bool,
     /// Torque ripple amplitude `A_j`, N·m (all zero: no ripple).
     ripple: Vec<f64>,
     /// Ripple periods per revolution `n`.
@@ -437,8 +439,21 @@ impl Engine {
     /// `out`; `act` is the actuators' output `τ_a` at `t`.
     fn accel(&mut self, t: f64, q: &[f64], v: &[f64], act: &[f64], out: &mut [f64]) {
         self.wrenches(t, q, v);
-        for j in 0..q.len() {
-            self.tau[j] = act[j] + self.ripple(j, q[j]) + self.friction.torque(j, v[j]);
+        let n = q.len();
+        let (tau, act, v) = (&mut self.tau[..n], &act[..n], &v[..n]);
+        match (self.rippled, self.frictionless) {
+            // Without ripple and friction their terms are zeros, which change no sum.
+            (false, true) => tau.copy_from_slice(act),
+            _ => {
+                for j in 0..n {
+                    let r = if self.rippled {
+                        self.ripple[j] * (self.ripple_n * q[j]).sin()
+                    } else {
+                        0.0
+                    };
+                    tau[j] = act[j] + r + self.friction.torque(j, v[j]);
+                }
+            }
         }
         if !self.joint_profiles.is_empty() {
             for (t, d) in self.tau.iter_mut().zip(&self.disturbance) {
@@ -848,6 +863,12 @@ impl World {
             profiles,
             joint_profiles,
             live: Vec::new(),
+            frictionless: friction
+                .viscous
+                .iter()
+                .chain(&friction.coulomb)
+                .chain(&friction.stribeck)
+                .all(|&x| x == 0.0),
             friction,
             rippled: ripple.iter().any(|&a| a != 0.0),
             ripple,
