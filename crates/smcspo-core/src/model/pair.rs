@@ -343,6 +343,8 @@ impl ChainPair {
 pub struct PairData {
     o_rot: Vec<M3>,
     o_trans: Vec<V3>,
+    tip_rot: M3,
+    tip_trans: V3,
     s_world: Vec<V6>,
     c: Vec<V6>,
     pa: Vec<V6>,
@@ -362,6 +364,8 @@ impl PairData {
         PairData {
             o_rot: vec![[F2::ZERO; 9]; n],
             o_trans: vec![[F2::ZERO; 3]; n],
+            tip_rot: [F2::ZERO; 9],
+            tip_trans: [F2::ZERO; 3],
             s_world: vec![[F2::ZERO; 6]; n],
             c: vec![[F2::ZERO; 6]; n],
             pa: vec![[F2::ZERO; 6]; n],
@@ -376,22 +380,30 @@ impl PairData {
     }
 }
 
-/// Forward kinematics of both arms at `q = [q_a, q_b]`, into `pd` and into each arm's
-/// [`ChainData`] world poses (`o_m_i`, `o_m_tip`, equal to the bit to what
-/// [`super::forward_kinematics`] gives; `li_m_i`, which no world-frame algorithm reads, is left
-/// as it was).
-pub fn forward_kinematics_pair(
-    pair: &ChainPair,
-    pd: &mut PairData,
-    data: [&mut ChainData; 2],
-    q: [&[f64]; 2],
-) {
+/// Forward kinematics of both arms at `q = [q_a, q_b]` into `pd`: the world poses of the
+/// bodies and of the tip, equal to the bit to what [`super::forward_kinematics`] gives
+/// ([`write_poses`] puts them into an arm's [`ChainData`]).
+pub fn forward_kinematics_pair(pair: &ChainPair, pd: &mut PairData, q: [&[f64]; 2]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX, checked just above.
-        return unsafe { fk_avx(pair, pd, data, q) };
+        return unsafe { fk_avx(pair, pd, q) };
     }
-    fk_impl(pair, pd, data, q)
+    fk_impl(pair, pd, q)
+}
+
+/// Arm `lane`'s (0: a, 1: b) world poses of the last [`forward_kinematics_pair`] into
+/// `data.o_m_i` and `data.o_m_tip` (`li_m_i`, which no world-frame algorithm reads, is left as
+/// it was).
+pub fn write_poses(pair: &ChainPair, pd: &PairData, lane: usize, data: &mut ChainData) {
+    let n = pair.n;
+    for (o, (r, t)) in data.o_m_i[..n]
+        .iter_mut()
+        .zip(pd.o_rot[..n].iter().zip(&pd.o_trans[..n]))
+    {
+        *o = lane_pose(r, t, lane);
+    }
+    data.o_m_tip = lane_pose(&pd.tip_rot, &pd.tip_trans, lane);
 }
 
 /// The same code with AVX's three-operand encoding: no register copies before each operation,
@@ -399,15 +411,14 @@ pub fn forward_kinematics_pair(
 /// SSE2 (to the bit: tested).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn fk_avx(pair: &ChainPair, pd: &mut PairData, data: [&mut ChainData; 2], q: [&[f64]; 2]) {
-    fk_impl(pair, pd, data, q)
+unsafe fn fk_avx(pair: &ChainPair, pd: &mut PairData, q: [&[f64]; 2]) {
+    fk_impl(pair, pd, q)
 }
 
 #[inline(always)]
-fn fk_impl(pair: &ChainPair, pd: &mut PairData, data: [&mut ChainData; 2], q: [&[f64]; 2]) {
+fn fk_impl(pair: &ChainPair, pd: &mut PairData, q: [&[f64]; 2]) {
     let n = pair.n;
     assert!(q[0].len() == n && q[1].len() == n, "pair FK: {n} joints");
-    let [da, db] = data;
     let (rot, t0, t1, rev) = (
         &pair.rot[..n],
         &pair.t0[..n],
@@ -449,13 +460,9 @@ fn fk_impl(pair: &ChainPair, pd: &mut PairData, data: [&mut ChainData; 2], q: [&
         p_trans = trans;
         o_rot[i] = p_rot;
         o_trans[i] = p_trans;
-        da.o_m_i[i] = lane_pose(&p_rot, &p_trans, 0);
-        db.o_m_i[i] = lane_pose(&p_rot, &p_trans, 1);
     }
-    let tip_trans = add3(&mul3_vec(&p_rot, &pair.tip_trans), &p_trans);
-    let tip_rot = mul3(&p_rot, &pair.tip_rot);
-    da.o_m_tip = lane_pose(&tip_rot, &tip_trans, 0);
-    db.o_m_tip = lane_pose(&tip_rot, &tip_trans, 1);
+    pd.tip_trans = add3(&mul3_vec(&p_rot, &pair.tip_trans), &p_trans);
+    pd.tip_rot = mul3(&p_rot, &pair.tip_rot);
 }
 
 /// The articulated-body algorithm of both arms from the kinematics of the last
@@ -743,7 +750,9 @@ mod tests {
             let fa: Vec<Vector6<f64>> = (0..4)
                 .map(|j| Vector6::from_fn(|r, _| ((r + 2 * j) as f64 * 0.37 + x).cos()))
                 .collect();
-            forward_kinematics_pair(&pair, &mut pd, [&mut da, &mut db], [&qa, &qb]);
+            forward_kinematics_pair(&pair, &mut pd, [&qa, &qb]);
+            write_poses(&pair, &pd, 0, &mut da);
+            write_poses(&pair, &pd, 1, &mut db);
             forward_kinematics(ca, &mut ra, &qa);
             forward_kinematics(cb, &mut rb, &qb);
             // Forward kinematics to the bit.
@@ -774,7 +783,9 @@ mod tests {
             [-0.7; 4],
         );
         let tau = [0.2, -0.1, 0.05, 0.3];
-        forward_kinematics_pair(&pair, &mut pd, [&mut da, &mut db], [&qa, &qb]);
+        forward_kinematics_pair(&pair, &mut pd, [&qa, &qb]);
+        write_poses(&pair, &pd, 0, &mut da);
+        write_poses(&pair, &pd, 1, &mut db);
         let (mut oa, mut ob) = ([0.0; 4], [0.0; 4]);
         aba_pair(
             &pair,
@@ -785,7 +796,9 @@ mod tests {
             [&mut oa, &mut ob],
         );
         let (ta, tb) = (da.o_m_i.clone(), db.o_m_tip);
-        fk_impl(&pair, &mut pd, [&mut da, &mut db], [&qa, &qb]);
+        fk_impl(&pair, &mut pd, [&qa, &qb]);
+        write_poses(&pair, &pd, 0, &mut da);
+        write_poses(&pair, &pd, 1, &mut db);
         let (mut sa, mut sb) = ([0.0; 4], [0.0; 4]);
         aba_impl(
             &pair,

@@ -218,6 +218,8 @@ struct Engine {
     /// packed model, its workspace, and each arm's pair (`None`: on its own).
     pairs: Vec<(ChainPair, PairData)>,
     pair_of: Vec<Option<usize>>,
+    /// `data[i]`'s world poses are older than its pair's workspace ([`Engine::sync_poses`]).
+    poses_stale: Vec<bool>,
 }
 
 impl Engine {
@@ -239,13 +241,10 @@ impl Engine {
                 let (pr, pd) = &mut self.pairs[p];
                 let [a, b] = pr.arms;
                 let (ra, rb) = (self.off[a]..self.off[a + 1], self.off[b]..self.off[b + 1]);
-                let (lo, hi) = self.data.split_at_mut(b);
-                pair::forward_kinematics_pair(
-                    pr,
-                    pd,
-                    [&mut lo[a], &mut hi[0]],
-                    [&q[ra.clone()], &q[rb.clone()]],
-                );
+                pair::forward_kinematics_pair(pr, pd, [&q[ra.clone()], &q[rb.clone()]]);
+                // The ABA reads the pair's own poses; `data` gets them when something asks.
+                self.poses_stale[a] = true;
+                self.poses_stale[b] = true;
                 self.fk_q[ra.clone()].copy_from_slice(&q[ra]);
                 self.fk_q[rb.clone()].copy_from_slice(&q[rb]);
                 self.fk_valid[a] = true;
@@ -259,9 +258,31 @@ impl Engine {
         }
     }
 
+    /// Arm `i`'s world poses from its pair's workspace into `data[i]`, if they are newer.
+    #[inline]
+    fn sync_poses(&mut self, i: usize) {
+        if self.poses_stale[i] {
+            if let Some(p) = self.pair_of[i] {
+                let (pr, pd) = &self.pairs[p];
+                let lane = usize::from(pr.arms[1] == i);
+                pair::write_poses(pr, pd, lane, &mut self.data[i]);
+            }
+            self.poses_stale[i] = false;
+        }
+    }
+
+    /// What carries `p`, made current in `data` ([`Engine::sync_poses`]).
+    #[inline]
+    fn sync_point(&mut self, p: &LinkPoint) {
+        if let Attach::Body { arm, .. } = p.attach {
+            self.sync_poses(arm);
+        }
+    }
+
     /// Arm `i`'s wrenches as world-origin spatial forces per body into `f_bodies[i]` (the
     /// kinematics current).
     fn body_forces(&mut self, i: usize) {
+        self.sync_poses(i);
         let data = &self.data[i];
         let last = self.model.chains[i].nv() - 1;
         for (b, (f, w)) in self.f_bodies[i]
@@ -288,6 +309,7 @@ impl Engine {
     /// Forget the cached kinematics (after a model call that ran its own FK).
     fn invalidate_fk(&mut self) {
         self.fk_valid.fill(false);
+        self.poses_stale.fill(false);
     }
 
     /// World pose of a link point (kinematics current).
@@ -343,7 +365,10 @@ impl Engine {
         for i in 0..self.arms.len() {
             self.ensure_fk(i, q);
             let a = &mut self.arms[i];
-            a.body.fill(Wrench::ZERO);
+            // Only `add_wrench` writes `body`, and it sets `loaded`.
+            if a.loaded {
+                a.body.fill(Wrench::ZERO);
+            }
             a.inner_loaded = false;
             a.loaded = false;
             a.contact_active = false;
@@ -352,6 +377,9 @@ impl Engine {
             a.penetration = 0.0;
         }
         if let Some(c) = self.contact.take() {
+            for i in 0..self.arms.len() {
+                self.sync_poses(i);
+            }
             for (pa, ra, pb, rb) in &c.pairs {
                 let xa = self.place(pa).trans;
                 let xb = self.place(pb).trans;
@@ -389,6 +417,9 @@ impl Engine {
             if s <= 0.0 {
                 continue;
             }
+            let at = p.at;
+            self.sync_point(&at);
+            let p = &self.profiles[k];
             let pose = self.place(&p.at);
             let (f, n) = match p.frame {
                 ForceFrame::World => (p.force, p.torque),
@@ -406,6 +437,9 @@ impl Engine {
             if f == Vector3::zeros() && n == Vector3::zeros() {
                 continue;
             }
+            let at = l.at;
+            self.sync_point(&at);
+            let l = &self.live[k];
             let pose = self.place(&l.at);
             let (f, n) = match l.frame {
                 ForceFrame::World => (f, n),
@@ -885,6 +919,7 @@ impl World {
             disturbance: vec![0.0; nv],
             fk_q: vec![0.0; nv],
             fk_valid: vec![false; n_arms],
+            poses_stale: vec![false; n_arms],
             pairs,
             pair_of,
             model,
@@ -1257,6 +1292,8 @@ impl World {
     fn update_truth(&mut self, t: f64) {
         let eng = &mut self.eng;
         eng.wrenches(t, &self.q, &self.v);
+        // The loaded arms' poses are current (their wrenches were placed); the others' are
+        // not read below.
         let truth = &mut self.truth;
         truth.time = t;
         for j in 0..self.q.len() {
@@ -1279,6 +1316,10 @@ impl World {
                 penetration_m: f.penetration,
             };
             let tau = &mut truth.external_torque[r.clone()];
+            debug_assert!(
+                !(f.loaded && eng.poses_stale[i]),
+                "arm {i}: poses not synced"
+            );
             if !f.loaded {
                 tau.fill(0.0);
             } else {
