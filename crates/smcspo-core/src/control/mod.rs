@@ -12,6 +12,7 @@ pub mod spo;
 pub mod wrench;
 
 use crate::friction::{Friction, FrictionModel};
+use crate::model::pair::{self, Pairs};
 use crate::model::{self, ChainData, LinkFrame, Model, Payload, WorldFrame, Wrench};
 use crate::params::{check_positive, check_range, ParamError, Validate};
 use crate::reference::{References, Trajectory, TrajectoryError};
@@ -466,6 +467,8 @@ pub struct Controller {
     mean_qd: Vec<f64>,
     mean_since: f64,
     out: ControlOutput,
+    /// The arms paired for the dynamics ([`model::pair`]); their bodies follow the model's.
+    pairs: Pairs,
 }
 
 impl Controller {
@@ -550,6 +553,7 @@ impl Controller {
                 wrench_base: vec![Wrench::ZERO; model.chains.len()],
                 ..Default::default()
             },
+            pairs: Pairs::new(&model.chains),
             model,
             params,
         };
@@ -584,7 +588,11 @@ impl Controller {
         if (clamped - l.position).abs() <= 1e-9 {
             return false;
         }
-        self.model.set_locked_at(i, q).is_ok()
+        let changed = self.model.set_locked_at(i, q).is_ok();
+        if changed {
+            self.pairs.refresh(&self.model.chains);
+        }
+        changed
     }
 
     pub fn model(&self) -> &Model {
@@ -646,6 +654,7 @@ impl Controller {
         let arm_nv: Vec<usize> = self.model.chains.iter().map(model::Chain::nv).collect();
         let friction = p.friction.resolve("control.friction", &arm_nv)?;
         self.model.set_payloads(&p.payload, "control.payload")?;
+        self.pairs.refresh(&self.model.chains);
         self.friction = friction;
         self.params = p;
         for (arm, chain) in self.arms.iter_mut().zip(&self.model.chains) {
@@ -965,33 +974,60 @@ impl Controller {
         let out = &mut self.out;
         out.t = t;
         out.reinitialised = reinit;
+        // The control law and the observers' states of every joint, ...
+        for (j, &qj) in q.iter().enumerate() {
+            let g = &self.gains[j];
+            let x = &self.obs[j];
+            if observe {
+                out.q_des[j] = qj;
+                out.qd_des[j] = x.x2;
+            } else {
+                let d = self.refs.eval(j, t);
+                self.u_bar[j] = spo::control_law(x, qj, &d, g);
+                out.q_des[j] = d.q;
+                out.qd_des[j] = d.qd;
+            }
+            out.q_hat[j] = x.x1;
+            out.qd_hat[j] = x.x2;
+            out.psi_hat[j] = x.psi(g);
+        }
+        // ... then M, h and J of every arm at (θ̂, θ̂̇): one world-frame pass over one kinematics,
+        // arms with as many joints two at a time (model::pair, the same results to the bit) ...
+        for (pr, pd) in &mut self.pairs.pairs {
+            let [a, b] = pr.arms;
+            let k = pr.nv();
+            let (oa, ob) = (self.arms[a].offset, self.arms[b].offset);
+            let (lo, hi) = self.arms.split_at_mut(b);
+            let (da, db) = (&mut lo[a].data, &mut hi[0].data);
+            pair::forward_kinematics_pair(pr, pd, [&out.q_hat[oa..oa + k], &out.q_hat[ob..ob + k]]);
+            pair::write_poses(pr, pd, 0, da);
+            pair::write_poses(pr, pd, 1, db);
+            pair::mass_bias_jacobian_pair(
+                pr,
+                pd,
+                [&out.qd_hat[oa..oa + k], &out.qd_hat[ob..ob + k]],
+                [da, db],
+            );
+        }
+        for (a, (arm, chain)) in self.arms.iter_mut().zip(&self.model.chains).enumerate() {
+            if self.pairs.of[a].is_none() {
+                let r = arm.offset..arm.offset + chain.nv();
+                model::forward_kinematics(chain, &mut arm.data, &out.q_hat[r.clone()]);
+                model::mass_bias_jacobian_after_fk(chain, &mut arm.data, &out.qd_hat[r]);
+            }
+        }
+        // ... and the rest arm by arm.
         for (a, (arm, chain)) in self.arms.iter_mut().zip(&self.model.chains).enumerate() {
             let k = chain.nv();
             let o = arm.offset;
             let mut alpha_u = [0.0; MAX_JOINTS_PER_ARM];
-            for (i, au) in alpha_u.iter_mut().enumerate().take(k) {
-                let j = o + i;
-                let g = &self.gains[j];
-                let x = &self.obs[j];
-                if observe {
-                    out.q_des[j] = q[j];
-                    out.qd_des[j] = x.x2;
-                } else {
-                    let d = self.refs.eval(j, t);
-                    self.u_bar[j] = spo::control_law(x, q[j], &d, g);
-                    *au = g.alpha3 * self.u_bar[j];
-                    out.q_des[j] = d.q;
-                    out.qd_des[j] = d.qd;
+            if !observe {
+                for (i, au) in alpha_u.iter_mut().enumerate().take(k) {
+                    *au = self.gains[o + i].alpha3 * self.u_bar[o + i];
                 }
-                out.q_hat[j] = x.x1;
-                out.qd_hat[j] = x.x2;
-                out.psi_hat[j] = x.psi(g);
             }
             let qh = &out.q_hat[o..o + k];
             let vh = &out.qd_hat[o..o + k];
-            // One world-frame pass over one kinematics serves M, h and J.
-            model::forward_kinematics(chain, &mut arm.data, qh);
-            model::mass_bias_jacobian_after_fk(chain, &mut arm.data, vh);
             match self.params.decoupling {
                 Decoupling::Model => {
                     arm.inertia.copy_from(&arm.data.mass);

@@ -336,6 +336,63 @@ impl ChainPair {
     pub fn nv(&self) -> usize {
         self.n
     }
+
+    /// Take the two chains' body inertias again (after a locked joint moved or a payload was
+    /// set: what [`super::Model::set_locked`] and [`super::Model::set_payloads`] change);
+    /// allocates nothing. The chains must be the ones the pair was built from.
+    pub fn refresh_bodies(&mut self, a: &Chain, b: &Chain) {
+        debug_assert!(a.nv() == self.n && b.nv() == self.n);
+        for i in 0..self.n {
+            let (ba, bb) = (&a.bodies[i], &b.bodies[i]);
+            self.mass[i] = F2::new(ba.mass, bb.mass);
+            self.com[i] = pack3(&ba.com, &bb.com);
+            self.inertia_com[i] = pack33(&ba.inertia_com, &bb.inertia_com);
+        }
+    }
+}
+
+/// The arms of a model paired for [`forward_kinematics_pair`] and the algorithms after it: in
+/// order, each with the next unpaired arm of as many joints; an arm left over is on its own.
+#[derive(Clone, Debug, Default)]
+pub struct Pairs {
+    pub pairs: Vec<(ChainPair, PairData)>,
+    /// Each arm's pair, or `None`.
+    pub of: Vec<Option<usize>>,
+}
+
+impl Pairs {
+    pub fn new(chains: &[Chain]) -> Pairs {
+        let mut p = Pairs {
+            pairs: Vec::new(),
+            of: vec![None; chains.len()],
+        };
+        for a in 0..chains.len() {
+            if p.of[a].is_some() {
+                continue;
+            }
+            for b in a + 1..chains.len() {
+                if p.of[b].is_some() {
+                    continue;
+                }
+                if let Some(pr) = ChainPair::new([a, b], &chains[a], &chains[b]) {
+                    p.of[a] = Some(p.pairs.len());
+                    p.of[b] = Some(p.pairs.len());
+                    let pd = PairData::new(&pr);
+                    p.pairs.push((pr, pd));
+                    break;
+                }
+            }
+        }
+        p
+    }
+
+    /// [`ChainPair::refresh_bodies`] for every pair, after the chains' bodies changed.
+    pub fn refresh(&mut self, chains: &[Chain]) {
+        for (pr, _) in &mut self.pairs {
+            let [a, b] = pr.arms;
+            pr.refresh_bodies(&chains[a], &chains[b]);
+        }
+    }
 }
 
 /// Workspace of [`ChainPair`]'s algorithms (allocated once).
@@ -463,6 +520,155 @@ fn fk_impl(pair: &ChainPair, pd: &mut PairData, q: [&[f64]; 2]) {
     }
     pd.tip_trans = add3(&mul3_vec(&p_rot, &pair.tip_trans), &p_trans);
     pd.tip_rot = mul3(&p_rot, &pair.tip_rot);
+}
+
+/// `M(q)`, `h(q, v)` and the end-effector Jacobian of both arms from the kinematics of the
+/// last [`forward_kinematics_pair`] on `pd`, into each arm's `data.mass`, `data.tau` and
+/// `data.jac`: [`super::mass_bias_jacobian_after_fk`] operation for operation (to the bit).
+pub fn mass_bias_jacobian_pair(
+    pair: &ChainPair,
+    pd: &mut PairData,
+    v: [&[f64]; 2],
+    data: [&mut ChainData; 2],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, checked just above.
+        return unsafe { mbj_avx(pair, pd, v, data) };
+    }
+    mbj_impl(pair, pd, v, data)
+}
+
+/// [`mass_bias_jacobian_pair`] with AVX (see [`fk_avx`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn mbj_avx(pair: &ChainPair, pd: &mut PairData, v: [&[f64]; 2], data: [&mut ChainData; 2]) {
+    mbj_impl(pair, pd, v, data)
+}
+
+#[inline(always)]
+fn mbj_impl(pair: &ChainPair, pd: &mut PairData, v: [&[f64]; 2], data: [&mut ChainData; 2]) {
+    let n = pair.n;
+    assert!(
+        v[0].len() == n && v[1].len() == n,
+        "pair M, h, J: {n} joints"
+    );
+    let rev = &pair.revolute[..n];
+    let (s_body, mass_b, com_b, ic_b) = (
+        &pair.s[..n],
+        &pair.mass[..n],
+        &pair.com[..n],
+        &pair.inertia_com[..n],
+    );
+    let (o_rot, o_trans) = (&pd.o_rot[..n], &pd.o_trans[..n]);
+    // Per body: Sᵢ (s_world), fᵢ (pa), and the inertia at the origin: h (com), I_O (inertia_com).
+    let (s_w, f, h_w, io_w) = (
+        &mut pd.s_world[..n],
+        &mut pd.pa[..n],
+        &mut pd.com[..n],
+        &mut pd.inertia_com[..n],
+    );
+    let [da, db] = data;
+    let p_tip = pd.tip_trans;
+    let g = &pair.gravity;
+    let mut vp: V6 = [F2::ZERO; 6];
+    let mut ap: V6 = [F2::ZERO, F2::ZERO, F2::ZERO, -g[0], -g[1], -g[2]];
+    for i in 0..n {
+        let (r, t) = (&o_rot[i], &o_trans[i]);
+        let (sw, sv) = split(&s_body[i]);
+        let w = mul3_vec(r, &sw);
+        let tw = cross(t, &w);
+        let s = if rev[i] == [true; 2] {
+            join(&w, &tw)
+        } else {
+            join(&w, &add3(&mul3_vec(r, &sv), &tw))
+        };
+        // OriginInertia::from_body: c = R c_b + t, I_O = (R I_b) Rᵀ + m ([c·c] 1 − c cᵀ).
+        let m = mass_b[i];
+        let c = add3(&mul3_vec(r, &com_b[i]), t);
+        let tr = mul3(r, &ic_b[i]);
+        let cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+        let mut io = [F2::ZERO; 9];
+        for col in 0..3 {
+            for row in 0..=col {
+                let x = tr[row] * r[col] + tr[3 + row] * r[3 + col] + tr[6 + row] * r[6 + col];
+                let diag = if row == col { cc } else { F2::ZERO };
+                let e = x + m * (diag - c[row] * c[col]);
+                io[3 * col + row] = e;
+                io[3 * row + col] = e;
+            }
+        }
+        let h: V3 = arr(|k| c[k] * m);
+        let qd = F2::new(v[0][i], v[1][i]);
+        let vj: V6 = arr(|k| s[k] * qd);
+        let vi: V6 = arr(|k| vp[k] + vj[k]);
+        let (wi, vo) = split(&vi);
+        let (wj, vjl) = split(&vj);
+        let cm = join(&cross(&wi, &wj), &add3(&cross(&wi, &vjl), &cross(&vo, &wj)));
+        let ai: V6 = arr(|k| ap[k] + cm[k]);
+        // fᵢ = Iᵢ aᵢ + vᵢ ×* Iᵢ vᵢ, with I v = [I_O ω + h × v_O; m v_O + ω × h].
+        let mul_motion = |x: &V6| -> V6 {
+            let (xw, xv) = split(x);
+            join(
+                &add3(&mul3_vec(&io, &xw), &cross(&h, &xv)),
+                &add3(&arr(|k| xv[k] * m), &cross(&xw, &h)),
+            )
+        };
+        let ia_ = mul_motion(&ai);
+        let iv = mul_motion(&vi);
+        let (ivn, ivf) = split(&iv);
+        let cf = join(
+            &add3(&cross(&wi, &ivn), &cross(&vo, &ivf)),
+            &cross(&wi, &ivf),
+        );
+        f[i] = arr(|k| ia_[k] + cf[k]);
+        // Column i of J: [Sᵥ + ω × p_tip; ω].
+        let lin = add3(&[s[3], s[4], s[5]], &cross(&w, &p_tip));
+        for (l, d) in [(0, &mut *da), (1, &mut *db)] {
+            let col = &mut d.jac.as_mut_slice()[6 * i..6 * i + 6];
+            for k in 0..3 {
+                col[k] = lin[k].lane(l);
+                col[3 + k] = w[k].lane(l);
+            }
+        }
+        s_w[i] = s;
+        h_w[i] = h;
+        io_w[i] = io;
+        vp = vi;
+        ap = ai;
+    }
+    // Backwards: hᵢ = Sᵢᵀ Σ_{k≥i} f_k, and M_ji = Sⱼᵀ Iᶜᵢ Sᵢ with Iᶜᵢ = Σ_{k≥i} I_k.
+    let (mut c_m, mut c_h, mut c_io) = (F2::ZERO, [F2::ZERO; 3], [F2::ZERO; 9]);
+    let mut f_sum: V6 = [F2::ZERO; 6];
+    for i in (0..n).rev() {
+        for k in 0..6 {
+            f_sum[k] += f[i][k];
+        }
+        let si = &s_w[i];
+        let tau_i = dot6(si, &f_sum);
+        da.tau[i] = tau_i.lane(0);
+        db.tau[i] = tau_i.lane(1);
+        c_m += mass_b[i];
+        for k in 0..3 {
+            c_h[k] += h_w[i][k];
+        }
+        for k in 0..9 {
+            c_io[k] += io_w[i][k];
+        }
+        let (sw, sv) = split(si);
+        let fi = join(
+            &add3(&mul3_vec(&c_io, &sw), &cross(&c_h, &sv)),
+            &add3(&arr(|k| sv[k] * c_m), &cross(&sw, &c_h)),
+        );
+        for (j, sj) in s_w[..=i].iter().enumerate() {
+            let m = dot6(sj, &fi);
+            for (l, d) in [(0, &mut *da), (1, &mut *db)] {
+                let mass = d.mass.as_mut_slice();
+                mass[j + n * i] = m.lane(l);
+                mass[i + n * j] = m.lane(l);
+            }
+        }
+    }
 }
 
 /// The articulated-body algorithm of both arms from the kinematics of the last
@@ -675,7 +881,9 @@ fn mul6(ia: &[F2; 36], x: &V6) -> V6 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{aba_after_fk_bodies, build, forward_kinematics};
+    use crate::model::{
+        aba_after_fk_bodies, build, forward_kinematics, mass_bias_jacobian_after_fk,
+    };
 
     /// Two different 4-joint arms (axes every way, rotated origins, a prismatic joint in one
     /// arm where the other has a revolute one) on one base.
@@ -758,6 +966,20 @@ mod tests {
             // Forward kinematics to the bit.
             assert_eq!((&da.o_m_i, da.o_m_tip), (&ra.o_m_i, ra.o_m_tip));
             assert_eq!((&db.o_m_i, db.o_m_tip), (&rb.o_m_i, rb.o_m_tip));
+            // M, h and J to the bit.
+            mass_bias_jacobian_pair(&pair, &mut pd, [&va, &vb], [&mut da, &mut db]);
+            mass_bias_jacobian_after_fk(ca, &mut ra, &va);
+            mass_bias_jacobian_after_fk(cb, &mut rb, &vb);
+            assert_eq!(
+                (&da.mass, &da.tau, &da.jac),
+                (&ra.mass, &ra.tau, &ra.jac),
+                "k {k}"
+            );
+            assert_eq!(
+                (&db.mass, &db.tau, &db.jac),
+                (&rb.mass, &rb.tau, &rb.jac),
+                "k {k}"
+            );
             for fb in [None, Some(&fa[..])] {
                 let (mut oa, mut ob) = ([0.0; 4], [0.0; 4]);
                 aba_pair(
@@ -808,7 +1030,11 @@ mod tests {
             [None, None],
             [&mut sa, &mut sb],
         );
+        mass_bias_jacobian_pair(&pair, &mut pd, [&va, &vb], [&mut da, &mut db]);
+        let (ma, hb) = (da.mass.clone(), db.tau.clone());
+        mbj_impl(&pair, &mut pd, [&va, &vb], [&mut da, &mut db]);
         assert_eq!((ta, tb, oa, ob), (da.o_m_i.clone(), db.o_m_tip, sa, sb));
+        assert_eq!((ma, hb), (da.mass.clone(), db.tau.clone()));
         assert!(ChainPair::new([0, 0], ca, &{
             let mut c = cb.clone();
             c.joints.pop();

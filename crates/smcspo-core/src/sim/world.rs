@@ -5,7 +5,7 @@
 use super::forces::{envelope, hunt_crossley};
 use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
 use crate::friction::FrictionModel;
-use crate::model::pair::{self, ChainPair, PairData};
+use crate::model::pair::{self, ChainPair, PairData, Pairs};
 use crate::model::spatial::{stack, Pose};
 use crate::model::{self, Attach, ChainData, JointKind, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
@@ -870,26 +870,7 @@ impl World {
             .flat_map(|c| c.joints.iter().map(|j| j.limits.effort))
             .collect();
         let n_arms = model.chains.len();
-        // Pair the arms in order, each with the next unpaired arm of as many joints.
-        let mut pairs = Vec::new();
-        let mut pair_of = vec![None; n_arms];
-        for a in 0..n_arms {
-            if pair_of[a].is_some() {
-                continue;
-            }
-            for b in a + 1..n_arms {
-                if pair_of[b].is_some() {
-                    continue;
-                }
-                if let Some(p) = ChainPair::new([a, b], &model.chains[a], &model.chains[b]) {
-                    pair_of[a] = Some(pairs.len());
-                    pair_of[b] = Some(pairs.len());
-                    let pd = PairData::new(&p);
-                    pairs.push((p, pd));
-                    break;
-                }
-            }
-        }
+        let Pairs { pairs, of: pair_of } = Pairs::new(&model.chains);
         let eng = Engine {
             data: model.new_data(),
             off,
