@@ -17,7 +17,8 @@ pair `left_ee:0.02:right_ee:0.02`, target ours/MuJoCo ≥ 5; `baxter`, scenario 
 (params/scenarios/baxter.yaml, urdf/baxter/baxter.urdf: example-robot-data's URDF, which is used
 from the installed package if the repository copy is missing), MuJoCo preset `baxter` (fingers
 and head locked off the arms' paths), targets ratio ≥ 3 and control cycle ≤ 3 µs. A target is
-met when the median over the rounds meets it. The exit code is 0 whether met or not, non-zero on
+met when the median over the rounds meets it, the ratio taken against MuJoCo's best repetition
+(best against best). The exit code is 0 whether met or not, non-zero on
 any failure. Build first with `cargo build --release --bins`; run with the project's venv:
 
     .venv/bin/python tools/speed_ratio.py [--robot paper|baxter] [--rounds 5] [--json]
@@ -128,11 +129,14 @@ def measure(name, args, log):
            "ratio_target": r["ratio"], "control_update_ns_median": statistics.median(cycles),
            "control_update_ns_max": max(cycles), "control_target_ns": r["cycle_ns"],
            "mujoco": mj.get("mujoco"), "cpu": ours.get("cpu")}
-    out["ratio_met"] = out["ratio_median"] >= r["ratio"]
+    # Like for like: our best of 5 against MuJoCo's best repetition (its median only flatters us
+    # when the load slows some of its repetitions).
+    out["ratio_met"] = out["ratio_vs_best_median"] >= r["ratio"]
     met = lambda b: "met" if b else "NOT met"  # noqa: E731
-    log(f"ratio ours/MuJoCo: median {out['ratio_median']:.2f}, min {out['ratio_min']:.2f} "
-        f"(against MuJoCo's best repetition: median {out['ratio_vs_best_median']:.2f}); "
-        f"target >= {r['ratio']:g}: {met(out['ratio_met'])} (min {met(out['ratio_min'] >= r['ratio'])})")
+    best_min = min(x["ratio_vs_best"] for x in rounds)
+    log(f"ratio ours/MuJoCo's best: median {out['ratio_vs_best_median']:.2f}, min {best_min:.2f} "
+        f"(against MuJoCo's median: median {out['ratio_median']:.2f}, min {out['ratio_min']:.2f}); "
+        f"target >= {r['ratio']:g}: {met(out['ratio_met'])} (min {met(best_min >= r['ratio'])})")
     cyc = f"control cycle: median {out['control_update_ns_median']:,.0f} ns, max {out['control_update_ns_max']:,.0f} ns"
     if r["cycle_ns"] is not None:
         out["control_met"] = out["control_update_ns_median"] <= r["cycle_ns"]
