@@ -1,18 +1,21 @@
-//! Two arms with the same number of joints in lockstep: forward kinematics and the
-//! articulated-body algorithm of both at once, every quantity a pair [`F2`] (arm a, arm b).
+//! Two arms with the same number of joints in lockstep: forward kinematics, the
+//! articulated-body algorithm (the simulator) and the M, h, J pass (the controller) of both at
+//! once, every quantity a pair [`F2`] (arm a, arm b).
 //!
-//! Why: the simulator evaluates every arm at every RK4 stage. One arm's recursion is scalar
+//! Why: the simulator evaluates every arm at every RK4 stage, the controller every cycle. One arm's recursion is scalar
 //! code over 3-vectors, which two-wide SIMD serves badly (cross products, 3×3 products: more
 //! shuffles than arithmetic). Two arms side by side make each scalar operation of one arm one
 //! two-wide operation of both (SSE2, in every x86-64), with nothing to shuffle, so a dual-arm
 //! robot costs much less than two arms. The joint kinds may differ between the two arms; only
 //! their number must match.
 //!
-//! The algorithms are [`super::forward_kinematics`] and [`super::aba_after_fk_bodies`] (the
-//! three world-frame ABA passes, Featherstone 2008 §7.3) operation for operation, with the
-//! articulated inertia carried from child to parent instead of stored per body: each lane is
-//! rounded as its arm alone would be, so results equal the single-arm ones to the bit (tests
-//! below) and the simulator's figures do not change with pairing.
+//! The algorithms are [`super::forward_kinematics`], [`super::aba_after_fk_bodies`] (the
+//! three world-frame ABA passes, Featherstone 2008 §7.3) and
+//! [`super::mass_bias_jacobian_after_fk`] operation for operation (the articulated inertia
+//! carried from child to parent instead of stored per body): each lane is rounded as its arm
+//! alone would be, so results equal the single-arm ones to the bit (tests below) and no figure
+//! of the simulator or the controller changes with pairing. Zero terms that cannot change a sum
+//! (a revolute joint's linear axis) are left out: that can only change the sign of a zero.
 
 use super::spatial::Pose;
 use super::{Chain, ChainData, JointKind};
@@ -398,19 +401,23 @@ impl Pairs {
 /// Workspace of [`ChainPair`]'s algorithms (allocated once).
 #[derive(Clone, Debug)]
 pub struct PairData {
+    /// The last [`forward_kinematics_pair`]: body poses and the tip pose in the world.
     o_rot: Vec<M3>,
     o_trans: Vec<V3>,
     tip_rot: M3,
     tip_trans: V3,
+    /// Per body, scratch of the passes after it: `Sᵢ` at the world origin; the ABA's `cᵢ`,
+    /// `pᵃᵢ` (the M, h, J pass: `fᵢ`), the inertia in world axes (ABA: centre of mass and
+    /// `I_c`; the M, h, J pass: first moment and `I_O`), `Uᵢ`, `Dᵢ`, `uᵢ`.
     s_world: Vec<V6>,
     c: Vec<V6>,
     pa: Vec<V6>,
-    /// Body centres of mass and rotational inertias about them, world axes.
     com: Vec<V3>,
     inertia_com: Vec<M3>,
     u_vec: Vec<V6>,
     d: Vec<F2>,
     u: Vec<F2>,
+    /// `sin qᵢ`, `cos qᵢ` (0 for a prismatic joint), taken before the poses are built.
     sin: Vec<F2>,
     cos: Vec<F2>,
 }
