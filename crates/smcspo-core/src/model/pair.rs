@@ -1004,7 +1004,7 @@ mod tests {
                 assert_eq!(&ob[..], eb.as_slice(), "k {k}, arm b");
             }
         }
-        // The SSE2 copies (what a CPU without AVX runs) give the same bits.
+        // The SSE2 copies (what a CPU without AVX runs) give the bits of the dispatched ones.
         let (qa, qb, va, vb) = (
             [0.3, -0.2, 0.1, 0.9],
             [-1.0, 0.4, 0.2, 0.05],
@@ -1012,36 +1012,29 @@ mod tests {
             [-0.7; 4],
         );
         let tau = [0.2, -0.1, 0.05, 0.3];
-        forward_kinematics_pair(&pair, &mut pd, [&qa, &qb]);
-        write_poses(&pair, &pd, 0, &mut da);
-        write_poses(&pair, &pd, 1, &mut db);
-        let (mut oa, mut ob) = ([0.0; 4], [0.0; 4]);
-        aba_pair(
-            &pair,
-            &mut pd,
-            [&va, &vb],
-            [&tau, &tau],
-            [None, None],
-            [&mut oa, &mut ob],
-        );
-        let (ta, tb) = (da.o_m_i.clone(), db.o_m_tip);
-        fk_impl(&pair, &mut pd, [&qa, &qb]);
-        write_poses(&pair, &pd, 0, &mut da);
-        write_poses(&pair, &pd, 1, &mut db);
-        let (mut sa, mut sb) = ([0.0; 4], [0.0; 4]);
-        aba_impl(
-            &pair,
-            &mut pd,
-            [&va, &vb],
-            [&tau, &tau],
-            [None, None],
-            [&mut sa, &mut sb],
-        );
-        mass_bias_jacobian_pair(&pair, &mut pd, [&va, &vb], [&mut da, &mut db]);
-        let (ma, hb) = (da.mass.clone(), db.tau.clone());
-        mbj_impl(&pair, &mut pd, [&va, &vb], [&mut da, &mut db]);
-        assert_eq!((ta, tb, oa, ob), (da.o_m_i.clone(), db.o_m_tip, sa, sb));
-        assert_eq!((ma, hb), (da.mass.clone(), db.tau.clone()));
+        let mut all = |direct: bool| {
+            let (q, v, t) = ([&qa[..], &qb[..]], [&va[..], &vb[..]], [&tau[..], &tau[..]]);
+            let (mut oa, mut ob) = ([0.0; 4], [0.0; 4]);
+            if direct {
+                fk_impl(&pair, &mut pd, q);
+                aba_impl(&pair, &mut pd, v, t, [None, None], [&mut oa, &mut ob]);
+                mbj_impl(&pair, &mut pd, v, [&mut da, &mut db]);
+            } else {
+                forward_kinematics_pair(&pair, &mut pd, q);
+                aba_pair(&pair, &mut pd, v, t, [None, None], [&mut oa, &mut ob]);
+                mass_bias_jacobian_pair(&pair, &mut pd, v, [&mut da, &mut db]);
+            }
+            write_poses(&pair, &pd, 0, &mut da);
+            (
+                da.o_m_tip,
+                oa,
+                ob,
+                da.mass.clone(),
+                db.tau.clone(),
+                db.jac.clone(),
+            )
+        };
+        assert_eq!(all(false), all(true));
         assert!(ChainPair::new([0, 0], ca, &{
             let mut c = cb.clone();
             c.joints.pop();
