@@ -205,6 +205,22 @@ fn mul3(a: &M3, b: &M3) -> M3 {
     out
 }
 
+/// A joint's motion subspace moved to the world origin, `[R ω; R v + t × R ω]` as
+/// `Pose::act_motion` forms it, and `R ω`. A revolute joint's `v` is zero: its product is left
+/// out, which could only change the sign of a zero.
+#[inline(always)]
+fn subspace_world(r: &M3, t: &V3, s_body: &V6, revolute: bool) -> (V3, V6) {
+    let (sw, sv) = split(s_body);
+    let w = mul3_vec(r, &sw);
+    let tw = cross(t, &w);
+    let s = if revolute {
+        join(&w, &tw)
+    } else {
+        join(&w, &add3(&mul3_vec(r, &sv), &tw))
+    };
+    (w, s)
+}
+
 /// `a bᵀ`, summed as `mul3(a, bᵀ)` would.
 #[inline(always)]
 fn mul3_bt(a: &M3, b: &M3) -> M3 {
@@ -340,6 +356,19 @@ impl ChainPair {
         self.n
     }
 
+    /// Slices of exactly `n` (so that loops over them carry no bounds checks).
+    #[inline(always)]
+    fn bodies(&self) -> Bodies<'_> {
+        let n = self.n;
+        Bodies {
+            rev: &self.revolute[..n],
+            s: &self.s[..n],
+            mass: &self.mass[..n],
+            com: &self.com[..n],
+            inertia_com: &self.inertia_com[..n],
+        }
+    }
+
     /// Take the two chains' body inertias again (after a locked joint moved or a payload was
     /// set: what [`super::Model::set_locked`] and [`super::Model::set_payloads`] change);
     /// allocates nothing. The chains must be the ones the pair was built from.
@@ -352,6 +381,16 @@ impl ChainPair {
             self.inertia_com[i] = pack33(&ba.inertia_com, &bb.inertia_com);
         }
     }
+}
+
+/// [`ChainPair`]'s joints and bodies, per joint: revolute (per arm), `S` in the body frame, mass,
+/// centre of mass and rotational inertia about it in the body frame.
+struct Bodies<'a> {
+    rev: &'a [[bool; 2]],
+    s: &'a [V6],
+    mass: &'a [F2],
+    com: &'a [V3],
+    inertia_com: &'a [M3],
 }
 
 /// The arms of a model paired for [`forward_kinematics_pair`] and the algorithms after it: in
@@ -560,13 +599,13 @@ fn mbj_impl(pair: &ChainPair, pd: &mut PairData, v: [&[f64]; 2], data: [&mut Cha
         v[0].len() == n && v[1].len() == n,
         "pair M, h, J: {n} joints"
     );
-    let rev = &pair.revolute[..n];
-    let (s_body, mass_b, com_b, ic_b) = (
-        &pair.s[..n],
-        &pair.mass[..n],
-        &pair.com[..n],
-        &pair.inertia_com[..n],
-    );
+    let Bodies {
+        rev,
+        s: s_body,
+        mass: mass_b,
+        com: com_b,
+        inertia_com: ic_b,
+    } = pair.bodies();
     let (o_rot, o_trans) = (&pd.o_rot[..n], &pd.o_trans[..n]);
     // Per body: Sᵢ (s_world), fᵢ (pa), and the inertia at the origin: h (com), I_O (inertia_com).
     let (s_w, f, h_w, io_w) = (
@@ -582,14 +621,7 @@ fn mbj_impl(pair: &ChainPair, pd: &mut PairData, v: [&[f64]; 2], data: [&mut Cha
     let mut ap: V6 = [F2::ZERO, F2::ZERO, F2::ZERO, -g[0], -g[1], -g[2]];
     for i in 0..n {
         let (r, t) = (&o_rot[i], &o_trans[i]);
-        let (sw, sv) = split(&s_body[i]);
-        let w = mul3_vec(r, &sw);
-        let tw = cross(t, &w);
-        let s = if rev[i] == [true; 2] {
-            join(&w, &tw)
-        } else {
-            join(&w, &add3(&mul3_vec(r, &sv), &tw))
-        };
+        let (w, s) = subspace_world(r, t, &s_body[i], rev[i] == [true; 2]);
         // OriginInertia::from_body: c = R c_b + t, I_O = (R I_b) Rᵀ + m ([c·c] 1 − c cᵀ).
         let m = mass_b[i];
         let c = add3(&mul3_vec(r, &com_b[i]), t);
@@ -734,29 +766,20 @@ fn aba_impl(
     // Every operation below is the scalar code's (`aba_world` over `Inertia::transformed`,
     // `Inertia::matrix` and `mul6_vec`) in the same order, so that each lane is rounded as the
     // arm alone would be: the simulator's results do not depend on whether arms are paired.
-    let rev = &pair.revolute[..n];
-    let (s_body, mass_b, com_b, ic_b) = (
-        &pair.s[..n],
-        &pair.mass[..n],
-        &pair.com[..n],
-        &pair.inertia_com[..n],
-    );
+    let Bodies {
+        rev,
+        s: s_body,
+        mass: mass_b,
+        com: com_b,
+        inertia_com: ic_b,
+    } = pair.bodies();
     let (o_rot, o_trans) = (&pd.o_rot[..n], &pd.o_trans[..n]);
     let (s_w, c, pa) = (&mut pd.s_world[..n], &mut pd.c[..n], &mut pd.pa[..n]);
     let (com_w, ic_w) = (&mut pd.com[..n], &mut pd.inertia_com[..n]);
     let mut vp: V6 = [F2::ZERO; 6];
     for i in 0..n {
         let (r, t) = (&o_rot[i], &o_trans[i]);
-        // Sᵢ at the world origin: [R ω; R v + t × R ω] (a revolute joint's v is zero: the
-        // product is left out, which could only change the sign of a zero).
-        let (sw, sv) = split(&s_body[i]);
-        let w = mul3_vec(r, &sw);
-        let tw = cross(t, &w);
-        let s = if rev[i] == [true; 2] {
-            join(&w, &tw)
-        } else {
-            join(&w, &add3(&mul3_vec(r, &sv), &tw))
-        };
+        let (_, s) = subspace_world(r, t, &s_body[i], rev[i] == [true; 2]);
         let qd = F2::new(v[0][i], v[1][i]);
         let vj: V6 = arr(|k| s[k] * qd);
         let vi: V6 = arr(|k| vp[k] + vj[k]);
