@@ -48,6 +48,9 @@ impl SimSink for Meas {
 #[derive(Debug, Default)]
 struct Outcome {
     contact_start: Vec<Option<f64>>,
+    /// Per arm: when the true external torque on one of its joints first exceeds the shipped
+    /// collision threshold.
+    true_collision: Vec<Option<f64>>,
     /// `[arm][level]`: stamps of the raises.
     raised: Vec<[Vec<f64>; 2]>,
     released: Vec<[Vec<f64>; 2]>,
@@ -113,6 +116,7 @@ fn run(spec: &RunSpec) -> Outcome {
     };
     let mut o = Outcome {
         contact_start: vec![None; n_arms],
+        true_collision: vec![None; n_arms],
         raised: (0..n_arms).map(|_| Default::default()).collect(),
         released: (0..n_arms).map(|_| Default::default()).collect(),
         free_peak: vec![0.0; n],
@@ -134,10 +138,16 @@ fn run(spec: &RunSpec) -> Outcome {
             .arms
             .iter()
             .any(|a| a.contact_active || a.external_active);
-        for (a, at) in truth.arms.iter().enumerate() {
+        let mut first = 0;
+        for (a, (at, chain)) in truth.arms.iter().zip(&model.chains).enumerate() {
             if at.contact_active && o.contact_start[a].is_none() {
                 o.contact_start[a] = Some(out.t);
             }
+            let tau = &truth.external_torque[first..first + chain.nv()];
+            if o.true_collision[a].is_none() && tau.iter().any(|x| x.abs() > COLLISION_TORQUE) {
+                o.true_collision[a] = Some(out.t);
+            }
+            first += chain.nv();
         }
         if out.estimate_valid {
             for (j, tau) in out.tau_ext.iter().enumerate().take(n) {
@@ -233,8 +243,11 @@ fn case_iii_collision_is_raised_on_both_arms() {
                 );
                 let delay = col[0] - start;
                 let contact_delay = con[0] - start;
+                let true_col = o.true_collision[a].expect("case III's torque passes 0.1 N m");
                 eprintln!(
-                    "III {est:?} noise {noise} arm {a}: contact from {start:.3} s, contact raised +{contact_delay:.3} s, collision +{delay:.3} s, released at {:?}",
+                    "III {est:?} noise {noise} arm {a}: contact from {start:.3} s, contact raised +{contact_delay:.3} s, collision +{delay:.3} s; the true torque passes {COLLISION_TORQUE} N m at +{:.3} s, the collision is raised {:.3} s after; released at {:?}",
+                    true_col - start,
+                    col[0] - true_col,
                     o.released[a]
                 );
                 assert!(delay > 0.0, "raised before the contact: {delay}");
@@ -253,6 +266,9 @@ fn case_iii_collision_is_raised_on_both_arms() {
         }
     }
 }
+
+/// The shipped collision threshold on every joint (N·m; `shipped_yaml_is_the_defaults`).
+const COLLISION_TORQUE: f64 = 0.1;
 
 /// The delay bound the shipped thresholds are held to (s, from the true contact's start).
 const DELAY_BOUND_S: f64 = 0.6;
@@ -347,6 +363,12 @@ fn shipped_yaml_is_the_defaults() {
     let p: DetectionParams =
         section_among("control.yaml", &text, "detection", &["control"]).unwrap();
     assert_eq!(p, DetectionParams::default());
+    assert_eq!(
+        p.collision.joint_torque,
+        Some(smcspo_core::detect::JointThresholds::Scalar(
+            COLLISION_TORQUE
+        ))
+    );
     let setup = scenario::setup("III", None, None).unwrap();
     p.validate(&setup.model).unwrap();
 }
