@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 use smcspo_core::control::Controller;
+use smcspo_core::model::pair::{self, Pairs};
 use smcspo_core::model::{self, ChainData};
 use smcspo_core::scenario::{self, RobotParams};
 use smcspo_core::sim::{Integrator, World};
@@ -21,6 +22,19 @@ pub struct ArmBench {
     pub jacobian_ns: f64,
 }
 
+/// Two arms evaluated together (`model::pair`), against the same two one after the other:
+/// forward kinematics and the ABA (the simulator), forward kinematics and M, h, J (the
+/// controller), one call each for both arms.
+#[derive(Serialize, Debug)]
+pub struct PairBench {
+    pub arms: [String; 2],
+    pub joints: usize,
+    pub fk_aba_ns: f64,
+    pub fk_aba_two_arms_ns: f64,
+    pub fk_mass_bias_jacobian_ns: f64,
+    pub fk_mass_bias_jacobian_two_arms_ns: f64,
+}
+
 /// Whole-robot figures: the simulator step and the control cycle of every arm.
 #[derive(Serialize, Debug)]
 pub struct BenchResult {
@@ -28,6 +42,7 @@ pub struct BenchResult {
     pub scenario: String,
     pub joints: usize,
     pub arms: Vec<ArmBench>,
+    pub pairs: Vec<PairBench>,
     pub sim_rk4_steps_per_s: f64,
     pub sim_semi_implicit_steps_per_s: f64,
     pub control_update_ns: f64,
@@ -98,6 +113,64 @@ pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<Bench
         });
     }
 
+    let mut pairs = Vec::new();
+    for (pr, pd) in &mut Pairs::new(&setup.model.chains).pairs {
+        let [a, b] = pr.arms;
+        let (ca, cb) = (&setup.model.chains[a], &setup.model.chains[b]);
+        let k = pr.nv();
+        let (mut da, mut db) = (ChainData::new(ca), ChainData::new(cb));
+        let qs: Vec<Vec<f64>> = (0..64)
+            .map(|i| {
+                (0..2 * k)
+                    .map(|j| ((i * (j + 3)) as f64 * 0.37 + j as f64).sin() * 1.5)
+                    .collect()
+            })
+            .collect();
+        let v: Vec<f64> = (0..k).map(|j| 0.3 - 0.1 * j as f64).collect();
+        let tau: Vec<f64> = (0..k).map(|j| 0.1 * (j as f64 - 1.0)).collect();
+        let (mut oa, mut ob) = (vec![0.0; k], vec![0.0; k]);
+        let split = |i: usize| {
+            let q = &qs[i % 64];
+            [&q[..k], &q[k..]]
+        };
+        pairs.push(PairBench {
+            arms: [ca.name.clone(), cb.name.clone()],
+            joints: k,
+            fk_aba_ns: best_ns(n, 5, |i| {
+                pair::forward_kinematics_pair(pr, pd, split(i));
+                pair::aba_pair(
+                    pr,
+                    pd,
+                    [&v, &v],
+                    [&tau, &tau],
+                    [None, None],
+                    [&mut oa, &mut ob],
+                );
+                black_box(&oa);
+            }),
+            fk_aba_two_arms_ns: best_ns(n, 5, |i| {
+                let [qa, qb] = split(i);
+                black_box(model::aba(ca, &mut da, qa, &v, &tau, None));
+                black_box(model::aba(cb, &mut db, qb, &v, &tau, None));
+            }),
+            fk_mass_bias_jacobian_ns: best_ns(n, 5, |i| {
+                pair::forward_kinematics_pair(pr, pd, split(i));
+                pair::write_poses(pr, pd, 0, &mut da);
+                pair::write_poses(pr, pd, 1, &mut db);
+                pair::mass_bias_jacobian_pair(pr, pd, [&v, &v], [&mut da, &mut db]);
+                black_box(&da.mass);
+            }),
+            fk_mass_bias_jacobian_two_arms_ns: best_ns(n, 5, |i| {
+                let [qa, qb] = split(i);
+                model::forward_kinematics(ca, &mut da, qa);
+                model::mass_bias_jacobian_after_fk(ca, &mut da, &v);
+                model::forward_kinematics(cb, &mut db, qb);
+                model::mass_bias_jacobian_after_fk(cb, &mut db, &v);
+                black_box(&db.mass);
+            }),
+        });
+    }
+
     let steps_per_s = |integrator: Integrator| -> Result<f64, String> {
         let mut sim = setup.sim.clone();
         sim.integrator = integrator;
@@ -159,6 +232,7 @@ pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<Bench
         scenario: setup.name.clone(),
         joints: setup.model.nv(),
         arms,
+        pairs,
         sim_rk4_steps_per_s,
         sim_semi_implicit_steps_per_s,
         control_update_ns,
