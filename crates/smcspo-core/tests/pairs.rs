@@ -1,7 +1,7 @@
-//! Arms with as many joints evaluated two at a time (`model::pair`). The simulator: a paired arm
-//! moves as it does alone, to the bit. The controller: when a
-//! locked joint moves or a payload is set, the pairs' inertias must follow the model's, so that
-//! the controller gives what one built on the changed model gives, to the bit.
+//! Arms with as many joints evaluated two at a time (`model::pair`). The simulator: a paired
+//! arm moves as it does alone, to the bit. The controller: when a locked joint moves or a
+//! payload is set, the pairs' inertias follow the model's, so that the controller gives what
+//! one built on the changed model gives, to the bit.
 
 use smcspo_core::control::Controller;
 use smcspo_core::model::{Model, Payload};
