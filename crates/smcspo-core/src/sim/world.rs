@@ -5,7 +5,7 @@
 use super::forces::{envelope, hunt_crossley};
 use super::params::{ForceFrame, Integrator, PerJoint, SimParams, Start};
 use crate::friction::FrictionModel;
-use crate::model::pair::{self, ChainPair, PairData, Pairs};
+use crate::model::pair::{self, Pairs};
 use crate::model::spatial::{stack, Pose};
 use crate::model::{self, Attach, ChainData, JointKind, LinkFrame, Model, WorldFrame, Wrench};
 use crate::params::ParamError;
@@ -214,10 +214,8 @@ struct Engine {
     /// after a step is both the last truth evaluation and the next step's first RK4 stage.
     fk_q: Vec<f64>,
     fk_valid: Vec<bool>,
-    /// Arms with the same number of joints, evaluated two at a time ([`model::pair`]): the
-    /// packed model, its workspace, and each arm's pair (`None`: on its own).
-    pairs: Vec<(ChainPair, PairData)>,
-    pair_of: Vec<Option<usize>>,
+    /// Arms with the same number of joints, evaluated two at a time ([`model::pair`]).
+    pairs: Pairs,
     /// `data[i]`'s world poses are older than its pair's workspace ([`Engine::sync_poses`]).
     poses_stale: Vec<bool>,
 }
@@ -235,10 +233,10 @@ impl Engine {
         {
             return;
         }
-        match self.pair_of[i] {
+        match self.pairs.of[i] {
             Some(p) => {
                 // Both arms of the pair at once (the other one's kinematics at q come free).
-                let (pr, pd) = &mut self.pairs[p];
+                let (pr, pd) = &mut self.pairs.pairs[p];
                 let [a, b] = pr.arms;
                 let (ra, rb) = (self.off[a]..self.off[a + 1], self.off[b]..self.off[b + 1]);
                 pair::forward_kinematics_pair(pr, pd, [&q[ra.clone()], &q[rb.clone()]]);
@@ -262,8 +260,8 @@ impl Engine {
     #[inline]
     fn sync_poses(&mut self, i: usize) {
         if self.poses_stale[i] {
-            if let Some(p) = self.pair_of[i] {
-                let (pr, pd) = &self.pairs[p];
+            if let Some(p) = self.pairs.of[i] {
+                let (pr, pd) = &self.pairs.pairs[p];
                 let lane = usize::from(pr.arms[1] == i);
                 pair::write_poses(pr, pd, lane, &mut self.data[i]);
             }
@@ -473,20 +471,12 @@ impl Engine {
     /// `out`; `act` is the actuators' output `τ_a` at `t`.
     fn accel(&mut self, t: f64, q: &[f64], v: &[f64], act: &[f64], out: &mut [f64]) {
         self.wrenches(t, q, v);
-        let n = q.len();
-        let (tau, act, v) = (&mut self.tau[..n], &act[..n], &v[..n]);
-        match (self.rippled, self.frictionless) {
-            // Without ripple and friction their terms are zeros, which change no sum.
-            (false, true) => tau.copy_from_slice(act),
-            _ => {
-                for j in 0..n {
-                    let r = if self.rippled {
-                        self.ripple[j] * (self.ripple_n * q[j]).sin()
-                    } else {
-                        0.0
-                    };
-                    tau[j] = act[j] + r + self.friction.torque(j, v[j]);
-                }
+        if !self.rippled && self.frictionless {
+            // Their terms are zeros, which change no sum (only a zero's sign).
+            self.tau.copy_from_slice(act);
+        } else {
+            for j in 0..q.len() {
+                self.tau[j] = act[j] + self.ripple(j, q[j]) + self.friction.torque(j, v[j]);
             }
         }
         if !self.joint_profiles.is_empty() {
@@ -495,8 +485,8 @@ impl Engine {
             }
         }
         // `wrenches` has placed every arm at q (and every pair's workspace with them).
-        for p in 0..self.pairs.len() {
-            let [a, b] = self.pairs[p].0.arms;
+        for p in 0..self.pairs.pairs.len() {
+            let [a, b] = self.pairs.pairs[p].0.arms;
             for l in [a, b] {
                 if self.arms[l].loaded {
                     self.body_forces(l);
@@ -506,7 +496,7 @@ impl Engine {
             let f = |l: usize| self.arms[l].loaded.then_some(&self.f_bodies[l][..]);
             let (fa, fb) = (f(a), f(b));
             let (lo, hi) = out.split_at_mut(rb.start);
-            let (pr, pd) = &mut self.pairs[p];
+            let (pr, pd) = &mut self.pairs.pairs[p];
             pair::aba_pair(
                 pr,
                 pd,
@@ -517,7 +507,7 @@ impl Engine {
             );
         }
         for i in 0..self.model.chains.len() {
-            if self.pair_of[i].is_some() {
+            if self.pairs.of[i].is_some() {
                 continue;
             }
             let r = self.off[i]..self.off[i + 1];
@@ -870,7 +860,7 @@ impl World {
             .flat_map(|c| c.joints.iter().map(|j| j.limits.effort))
             .collect();
         let n_arms = model.chains.len();
-        let Pairs { pairs, of: pair_of } = Pairs::new(&model.chains);
+        let pairs = Pairs::new(&model.chains);
         let eng = Engine {
             data: model.new_data(),
             off,
@@ -902,7 +892,6 @@ impl World {
             fk_valid: vec![false; n_arms],
             poses_stale: vec![false; n_arms],
             pairs,
-            pair_of,
             model,
         };
         let nz = &params.noise;
