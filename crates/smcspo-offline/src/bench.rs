@@ -76,6 +76,21 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// 64 configurations of `len` positions spread over the joints' ranges, and a velocity and a
+/// torque for `k` joints (deterministic).
+fn inputs(len: usize, k: usize) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>) {
+    let qs = (0..64)
+        .map(|i| {
+            (0..len)
+                .map(|j| ((i * (j + 3)) as f64 * 0.37 + j as f64).sin() * 1.5)
+                .collect()
+        })
+        .collect();
+    let v = (0..k).map(|j| 0.3 - 0.1 * j as f64).collect();
+    let tau = (0..k).map(|j| 0.1 * (j as f64 - 1.0)).collect();
+    (qs, v, tau)
+}
+
 /// Benchmarks of preset `scenario`'s robot (or `robot`): the dynamics per arm, the simulator
 /// step and the control cycle of the whole robot.
 pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<BenchResult, String> {
@@ -85,16 +100,7 @@ pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<Bench
     for chain in &setup.model.chains {
         let k = chain.nv();
         let mut d = ChainData::new(chain);
-        // 64 configurations spread over the joints' ranges (deterministic).
-        let qs: Vec<Vec<f64>> = (0..64)
-            .map(|i| {
-                (0..k)
-                    .map(|j| ((i * (j + 3)) as f64 * 0.37 + j as f64).sin() * 1.5)
-                    .collect()
-            })
-            .collect();
-        let v: Vec<f64> = (0..k).map(|j| 0.3 - 0.1 * j as f64).collect();
-        let tau: Vec<f64> = (0..k).map(|j| 0.1 * (j as f64 - 1.0)).collect();
+        let (qs, v, tau) = inputs(k, k);
         arms.push(ArmBench {
             name: chain.name.clone(),
             joints: k,
@@ -119,15 +125,8 @@ pub fn run_all(scenario_name: &str, robot: Option<&RobotParams>) -> Result<Bench
         let (ca, cb) = (&setup.model.chains[a], &setup.model.chains[b]);
         let k = pr.nv();
         let (mut da, mut db) = (ChainData::new(ca), ChainData::new(cb));
-        let qs: Vec<Vec<f64>> = (0..64)
-            .map(|i| {
-                (0..2 * k)
-                    .map(|j| ((i * (j + 3)) as f64 * 0.37 + j as f64).sin() * 1.5)
-                    .collect()
-            })
-            .collect();
-        let v: Vec<f64> = (0..k).map(|j| 0.3 - 0.1 * j as f64).collect();
-        let tau: Vec<f64> = (0..k).map(|j| 0.1 * (j as f64 - 1.0)).collect();
+        // Both arms' positions in one configuration.
+        let (qs, v, tau) = inputs(2 * k, k);
         let (mut oa, mut ob) = (vec![0.0; k], vec![0.0; k]);
         let split = |i: usize| {
             let q = &qs[i % 64];

@@ -868,12 +868,7 @@ impl World {
             profiles,
             joint_profiles,
             live: Vec::new(),
-            frictionless: friction
-                .viscous
-                .iter()
-                .chain(&friction.coulomb)
-                .chain(&friction.stribeck)
-                .all(|&x| x == 0.0),
+            frictionless: friction.is_zero(),
             friction,
             rippled: ripple.iter().any(|&a| a != 0.0),
             ripple,
