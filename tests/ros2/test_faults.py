@@ -280,13 +280,15 @@ def test_malformed_joint_states_change_nothing(spawn_rust, peer):
     valid messages must be the same to the last bit (a refused message leaves the state
     untouched), the first one the model's gravity at the pose (the reference starts at the
     measurement), nothing non-finite ever published, and every kind of fault named in a
-    warning, rate-limited. state_timeout is raised to 2 s: this test is about content, and a
-    stall of rclpy on a loaded machine must not make the input stale (test_stale_input_* is
-    about that).
+    warning, rate-limited. state_timeout is raised to its maximum, 10 s: this test is about
+    content, and a stall of rclpy on a loaded machine must not make the input stale
+    (test_stale_input_* is about that; a clean-clone CI run saw the ~/reset call between the two
+    streams take 3.3 s, the controller go stale at 2 s and one safe command counted as an
+    answer).
     """
     gravity = model_gravity(HOME)
     logs = peer.collect(Log, "/rosout", ROSOUT_QOS)
-    ctl = start_node(spawn_rust, peer, CTL_EXE, CTL, "--ros-args", "-p", "state_timeout:=2.0")
+    ctl = start_node(spawn_rust, peer, CTL_EXE, CTL, "--ros-args", "-p", "state_timeout:=10.0")
     rec = Recorder(peer)
     pub = controller_peer(peer, rec)
 
