@@ -15,7 +15,7 @@ use ros2_infra::node::RosNode;
 use smcspo_core::closed_loop::force_acts;
 use smcspo_core::model::{LinkFrame, Wrench};
 use smcspo_core::record::{Axes, Run, RunMeta, Sample};
-use smcspo_mcap::{Channel, FileRecorder, Offered, Recordable};
+use smcspo_mcap::{Channel, FileRecorder, PairChannels, Recordable};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime};
@@ -263,9 +263,16 @@ impl Monitor {
         let mut clk = std::pin::pin!(clk);
         // Record a message on a channel of `rec` (if recording), before the record takes it.
         macro_rules! record {
+            ($m:expr, ?$ch:ident) => {
+                if let Some(r) = rec.as_deref_mut() {
+                    if let Some(c) = r.ch.$ch.as_mut() {
+                        put(&mut r.rec, &mut r.error, c, &$m);
+                    }
+                }
+            };
             ($m:expr, $($ch:tt)+) => {
                 if let Some(r) = rec.as_deref_mut() {
-                    put(&mut r.rec, &mut r.error, &mut r.$($ch)+, &$m);
+                    put(&mut r.rec, &mut r.error, &mut r.ch.$($ch)+, &$m);
                 }
             };
         }
@@ -280,7 +287,7 @@ impl Monitor {
             let arrived: Option<i64> = tokio::select! {
                 _ = &mut deadline => break,
                 _ = tick.tick() => None,
-                Some(Ok((m, _))) = des.next() => { record!(m, desired); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).desired = Some(m); Some(k) }
+                Some(Ok((m, _))) = des.next() => { record!(m, ?desired); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).desired = Some(m); Some(k) }
                 Some(Ok((m, _))) = est.next() => { record!(m, estimated); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).estimated = Some(m); Some(k) }
                 Some(Ok((m, _))) = tau_e.next() => { record!(m, tau_est); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_est = Some(m.effort); Some(k) }
                 Some(Ok((m, _))) = meas.next() => { record!(m, joint_states); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).measured = Some(m.position); Some(k) }
@@ -288,7 +295,7 @@ impl Monitor {
                 Some(Ok((m, _))) = tau_t.next() => { record!(m, tau_true); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).tau_true = Some(m.effort); Some(k) }
                 Some((i, m)) = next_wrench(&mut w_est) => { record!(m, wrench_est[i]); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_est[i] = Some(wrench_of(&m)); Some(k) }
                 Some((i, m)) = next_wrench(&mut w_true) => { record!(m, wrench_true[i]); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(wrench_of(&m)); Some(k) }
-                Some(Ok((m, _))) = eff.next() => { record!(m, effort); continue }
+                Some(Ok((m, _))) = eff.next() => { record!(m, ?effort); continue }
                 Some(Ok((m, _))) = clk.next() => { record!(m, clock); continue }
             };
             // The simulator started again at t = 0 (~/reset, loop_period, a new process): so
@@ -369,52 +376,22 @@ impl Monitor {
 pub struct Recording {
     rec: FileRecorder,
     path: PathBuf,
-    joint_states: Channel<JointState>,
-    effort: Channel<Float64MultiArray>,
-    desired: Channel<JointState>,
-    estimated: Channel<JointState>,
-    tau_est: Channel<JointState>,
-    wrench_est: Vec<Channel<WrenchStamped>>,
-    clock: Channel<Clock>,
-    truth: Channel<JointState>,
-    tau_true: Channel<JointState>,
-    wrench_true: Vec<Channel<WrenchStamped>>,
+    /// A channel per topic the monitor subscribes to, as the offline `run.mcap` has them.
+    ch: PairChannels,
     /// The first write that failed: the recording stops there, the monitor goes on.
     error: Option<String>,
 }
 
 impl Recording {
-    /// Create `path` with a channel per topic the monitor subscribes to.
+    /// Create `path` with a channel per topic the monitor subscribes to ([`PairChannels`];
+    /// the command topics too: what the controller publishes is known only once it runs).
     pub fn create(path: &Path, arm_names: &[String]) -> Result<Recording, String> {
         let e = |e: smcspo_mcap::McapError| format!("--record: {e}");
         let mut rec = FileRecorder::create(path).map_err(e)?;
-        let r = Offered::RELIABLE;
-        let mut wrench_est = Vec::new();
-        let mut wrench_true = Vec::new();
-        for a in arm_names {
-            wrench_est.push(
-                rec.channel(&format!("/{a}_arm/reaction_wrench"), &r)
-                    .map_err(e)?,
-            );
-            wrench_true.push(
-                rec.channel(&format!("/sim/{a}_arm/contact_wrench"), &r)
-                    .map_err(e)?,
-            );
-        }
+        let ch = PairChannels::create(&mut rec, arm_names, true).map_err(e)?;
         Ok(Recording {
-            joint_states: rec.channel("/joint_states", &r).map_err(e)?,
-            effort: rec.channel("/joint_effort", &r).map_err(e)?,
-            desired: rec.channel("/desired_joint_states", &r).map_err(e)?,
-            estimated: rec
-                .channel("/smcspo_controller/estimated_joint_states", &r)
-                .map_err(e)?,
-            tau_est: rec.channel("/external_torque", &r).map_err(e)?,
-            wrench_est,
-            clock: rec.channel("/clock", &Offered::CLOCK).map_err(e)?,
-            truth: rec.channel("/sim/true_joint_states", &r).map_err(e)?,
-            tau_true: rec.channel("/sim/external_torque", &r).map_err(e)?,
-            wrench_true,
             rec,
+            ch,
             path: path.to_path_buf(),
             error: None,
         })
@@ -422,24 +399,7 @@ impl Recording {
 
     /// Messages recorded per topic.
     pub fn counts(&self) -> Vec<(String, u64)> {
-        let mut out: Vec<(String, u64)> = Vec::new();
-        let mut add = |t: &str, c: u64| out.push((t.to_string(), c));
-        for c in [
-            &self.joint_states,
-            &self.desired,
-            &self.estimated,
-            &self.tau_est,
-            &self.truth,
-            &self.tau_true,
-        ] {
-            add(c.topic(), c.count());
-        }
-        add(self.effort.topic(), self.effort.count());
-        add(self.clock.topic(), self.clock.count());
-        for c in self.wrench_est.iter().chain(&self.wrench_true) {
-            add(c.topic(), c.count());
-        }
-        out
+        self.ch.counts()
     }
 
     /// Write the file's summary and close it; the messages recorded per topic, or the error

@@ -7,6 +7,9 @@
 //! body), its log time when it was received (or, offline, its stamp) and its publish time the
 //! header's stamp when it has one (ns).
 //!
+//! [`PairChannels`] creates the channels of the smcspo pair's topics, for both writers of its
+//! recordings (the DDS monitor and the offline tool).
+//!
 //! ```no_run
 //! # use smcspo_mcap::*;
 //! # use ros2_infra::msgs::JointState;
@@ -19,6 +22,9 @@
 //! ```
 
 pub mod definitions;
+pub mod pair;
+
+pub use pair::PairChannels;
 
 /// The MCAP crate this one writes with (its reader, for tests and tools).
 pub use mcap;

@@ -208,3 +208,75 @@ fn a_file_recording_is_complete_after_finish() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The channels `PairChannels` creates, as (id, topic, schema name, depth offered), in order.
+fn pair_channels(commands: bool) -> Vec<(u16, String, String, String)> {
+    let mut rec = Recorder::new(Cursor::new(Vec::new()), Path::new("<memory>")).unwrap();
+    let arms = ["left".to_string(), "right".to_string()];
+    let ch = PairChannels::create(&mut rec, &arms, commands).unwrap();
+    assert_eq!(ch.effort.is_some() && ch.desired.is_some(), commands);
+    let counted: Vec<String> = ch.counts().into_iter().map(|(t, _)| t).collect();
+    let (summary, _) = rec.finish_into().unwrap();
+    let mut out: Vec<(u16, String, String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let qos = &c.metadata["offered_qos_profiles"];
+            let depth = qos.lines().find(|l| l.contains("depth")).unwrap().trim();
+            let schema = c.schema.as_ref().unwrap();
+            (
+                c.id,
+                c.topic.clone(),
+                schema.name.clone(),
+                depth.to_string(),
+            )
+        })
+        .collect();
+    out.sort();
+    let mut listed: Vec<String> = out.iter().map(|c| c.1.clone()).collect();
+    let mut counted_sorted = counted;
+    listed.sort();
+    counted_sorted.sort();
+    assert_eq!(listed, counted_sorted, "counts() names every channel once");
+    out
+}
+
+#[test]
+fn the_pairs_channels_in_one_order_for_both_writers() {
+    let w = "geometry_msgs/msg/WrenchStamped";
+    let j = "sensor_msgs/msg/JointState";
+    let row = |id: u16, topic: &str, schema: &str, depth: u32| {
+        (
+            id,
+            topic.to_string(),
+            schema.to_string(),
+            format!("depth: {depth}"),
+        )
+    };
+    let all = pair_channels(true);
+    assert_eq!(
+        all,
+        [
+            row(1, "/left_arm/reaction_wrench", w, 10),
+            row(2, "/right_arm/reaction_wrench", w, 10),
+            row(3, "/sim/left_arm/contact_wrench", w, 10),
+            row(4, "/sim/right_arm/contact_wrench", w, 10),
+            row(5, "/joint_states", j, 10),
+            row(6, "/joint_effort", "std_msgs/msg/Float64MultiArray", 10),
+            row(7, "/desired_joint_states", j, 10),
+            row(8, "/smcspo_controller/estimated_joint_states", j, 10),
+            row(9, "/external_torque", j, 10),
+            row(10, "/clock", "rosgraph_msgs/msg/Clock", 1),
+            row(11, "/sim/true_joint_states", j, 10),
+            row(12, "/sim/external_torque", j, 10),
+        ]
+    );
+    // Observe mode: the same without the command and the reference.
+    let observe: Vec<String> = pair_channels(false).into_iter().map(|c| c.1).collect();
+    let expected: Vec<String> = all
+        .into_iter()
+        .map(|c| c.1)
+        .filter(|t| t != "/joint_effort" && t != "/desired_joint_states")
+        .collect();
+    assert_eq!(observe, expected);
+}

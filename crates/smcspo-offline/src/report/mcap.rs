@@ -14,9 +14,12 @@
 //! - `/clock`, `/sim/true_joint_states` (true positions, velocities, applied effort),
 //!   `/sim/external_torque` and `/sim/<arm>_arm/contact_wrench`: the ground truth.
 //!
-//! In observe mode the controller commands nothing: no `/joint_effort` and no
-//! `/desired_joint_states`. One difference with the nodes: the controller withholds its
-//! estimates while the observer warms up; the record has them (zero) from the first cycle.
+//! The channels are [`PairChannels`]' (the DDS monitor's recording has the same). In observe
+//! mode the controller commands nothing: no `/joint_effort` and no `/desired_joint_states`.
+//! One difference with the nodes: the controller node withholds `/external_torque` and the
+//! reaction wrenches while its estimate is not valid (`warmup_s` after a start or an observer
+//! restart); a [`Run`]'s samples do not say when that was, so the record has them in every
+//! sample, the observer's transient from the first cycle (`docs/recording.md`).
 
 use std::path::Path;
 
@@ -24,7 +27,7 @@ use ros2_infra::msgs::{stamp_from_secs, Clock, Float64MultiArray, JointState, Wr
 use smcspo_core::model::{LinkFrame, Model, Wrench};
 use smcspo_core::record::Run;
 use smcspo_core::scenario;
-use smcspo_mcap::{time_ns, Channel, FileRecorder, McapError, Offered};
+use smcspo_mcap::{time_ns, FileRecorder, McapError, PairChannels};
 
 use super::error::ReportError;
 
@@ -80,20 +83,6 @@ fn report_err(path: &Path, e: McapError) -> ReportError {
     ReportError::io(path, source)
 }
 
-/// The channels of a run, in the order the pair publishes per cycle.
-struct Topics {
-    joint_states: Channel<JointState>,
-    effort: Option<Channel<Float64MultiArray>>,
-    desired: Option<Channel<JointState>>,
-    estimated: Channel<JointState>,
-    tau_est: Channel<JointState>,
-    wrench_est: Vec<Channel<WrenchStamped>>,
-    clock: Channel<Clock>,
-    truth: Channel<JointState>,
-    tau_true: Channel<JointState>,
-    wrench_true: Vec<Channel<WrenchStamped>>,
-}
-
 /// Messages written per topic.
 pub type TopicCounts = Vec<(String, u64)>;
 
@@ -107,44 +96,9 @@ pub fn write_run_mcap(
     run.validate()?;
     let e = |e| report_err(path, e);
     let mut rec = FileRecorder::create(path).map_err(e)?;
-    let r = Offered::RELIABLE;
     let control = run.meta.mode == "control";
-    let mut wrench_est = Vec::new();
-    let mut wrench_true = Vec::new();
-    for a in &run.arm_names {
-        wrench_est.push(
-            rec.channel(&format!("/{a}_arm/reaction_wrench"), &r)
-                .map_err(e)?,
-        );
-    }
-    for a in &run.arm_names {
-        wrench_true.push(
-            rec.channel(&format!("/sim/{a}_arm/contact_wrench"), &r)
-                .map_err(e)?,
-        );
-    }
-    let mut t = Topics {
-        joint_states: rec.channel("/joint_states", &r).map_err(e)?,
-        effort: if control {
-            Some(rec.channel("/joint_effort", &r).map_err(e)?)
-        } else {
-            None
-        },
-        desired: if control {
-            Some(rec.channel("/desired_joint_states", &r).map_err(e)?)
-        } else {
-            None
-        },
-        estimated: rec
-            .channel("/smcspo_controller/estimated_joint_states", &r)
-            .map_err(e)?,
-        tau_est: rec.channel("/external_torque", &r).map_err(e)?,
-        wrench_est,
-        clock: rec.channel("/clock", &Offered::CLOCK).map_err(e)?,
-        truth: rec.channel("/sim/true_joint_states", &r).map_err(e)?,
-        tau_true: rec.channel("/sim/external_torque", &r).map_err(e)?,
-        wrench_true,
-    };
+    // In observe mode the controller publishes no command and no reference.
+    let mut t = PairChannels::create(&mut rec, &run.arm_names, control).map_err(e)?;
     let names = &run.joint_names;
     let n = names.len();
     let js_names: Vec<String> = names
@@ -205,22 +159,7 @@ pub fn write_run_mcap(
             applied.copy_from_slice(&s.effort);
         }
     }
-    let mut counts: TopicCounts =
-        vec![(t.joint_states.topic().to_string(), t.joint_states.count())];
-    let mut add = |topic: &str, count: u64| counts.push((topic.to_string(), count));
-    if let Some(c) = &t.effort {
-        add(c.topic(), c.count());
-    }
-    if let Some(c) = &t.desired {
-        add(c.topic(), c.count());
-    }
-    for c in [&t.estimated, &t.tau_est, &t.truth, &t.tau_true] {
-        add(c.topic(), c.count());
-    }
-    for c in t.wrench_est.iter().chain(&t.wrench_true) {
-        add(c.topic(), c.count());
-    }
-    add(t.clock.topic(), t.clock.count());
+    let counts: TopicCounts = t.counts();
     rec.finish().map_err(e)?;
     Ok(counts)
 }
