@@ -2,20 +2,24 @@
 //! topics, joined by stamp: the estimates of the controller against the simulator's ground
 //! truth. Used by the demo (a live line every 0.5 s, the metrics at the end) and by the tests
 //! that hold the DDS loop to the offline loop. With `--record FILE.mcap` it also records every
-//! topic of the pair it receives, as rosbag2 writes MCAP ([`Recording`]).
+//! topic of the pair it receives, as rosbag2 writes MCAP ([`Recording`]). A run is labelled
+//! with what the nodes report of themselves ([`Reported`]): the controller's configuration on
+//! `/diagnostics`, and in observe mode the simulator's plant controller ([`plant_label`]).
 
 use futures::StreamExt;
 use ros2_client::qos::{Durability, History, QosProfile, Reliability};
 use ros2_client::Subscription;
 use ros2_infra::msgs::{
-    time_to_secs_f64, Clock, Float64MultiArray, JointState, Time, WrenchStamped,
+    time_to_secs_f64, Clock, DiagnosticArray, Float64MultiArray, JointState, Time, WrenchStamped,
 };
 use ros2_infra::node::RosNode;
 
 use smcspo_core::closed_loop::force_acts;
 use smcspo_core::model::{LinkFrame, Wrench};
 use smcspo_core::record::{Axes, Run, RunMeta, Sample};
+use smcspo_mcap::pair::topics;
 use smcspo_mcap::{Channel, FileRecorder, PairChannels, Recordable};
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime};
@@ -41,9 +45,10 @@ impl Partial {
         }
     }
 
-    /// Everything but the estimates, which the controller withholds while it warms up.
-    fn complete(&self) -> bool {
-        self.desired.is_some()
+    /// Everything but the estimates, which the controller withholds while it warms up, and,
+    /// `observing` (the controller in observe mode), the reference, which it does not publish.
+    fn complete(&self, observing: bool) -> bool {
+        (observing || self.desired.is_some())
             && self.estimated.is_some()
             && self.measured.is_some()
             && self.truth.is_some()
@@ -56,7 +61,12 @@ impl Partial {
     }
 
     fn into_sample(self, t: f64, n: usize) -> Sample {
-        let d = self.desired.unwrap_or_default();
+        // Observing, the reference the robot's own controller follows is on no topic: unknown
+        // (NaN; the tracking metrics come out NaN, `null` in JSON, and the plots skip it).
+        let (q_ref, qd_ref) = match self.desired {
+            Some(d) => (d.position, d.velocity),
+            None => (vec![f64::NAN; n], vec![f64::NAN; n]),
+        };
         let e = self.estimated.unwrap_or_default();
         let tr = self.truth.unwrap_or_default();
         let wrench_true: Vec<Wrench<LinkFrame>> = self
@@ -66,8 +76,8 @@ impl Partial {
             .collect();
         Sample {
             t,
-            q_ref: d.position,
-            qd_ref: d.velocity,
+            q_ref,
+            qd_ref,
             // The simulator lists the arms' joints first, then the locked ones (fingers).
             q_meas: {
                 let mut q = self.measured.unwrap_or_default();
@@ -108,6 +118,183 @@ fn wrench_of(w: &WrenchStamped) -> Wrench<LinkFrame> {
     Wrench::from_arrays([f.x, f.y, f.z], [t.x, t.y, t.z])
 }
 
+/// The controller the monitor watches: the node that publishes
+/// [`topics::ESTIMATED`] (`/smcspo_controller/estimated_joint_states`).
+pub const CONTROLLER_NODE: &str = "/smcspo_controller";
+
+/// What the controller reports of its configuration on `/diagnostics`, in the values of its
+/// `<node>: estimator` status (`crates/smcspo-core/src/supervise/health.rs`): the labels of a
+/// run over DDS, as the offline tool takes them from its parameters.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ControllerLabels {
+    /// `control` or `observe`.
+    pub mode: String,
+    /// `spo` or `momentum`.
+    pub estimator: String,
+    /// `model` or `paper`.
+    pub decoupling: String,
+    /// `None` from a controller that does not report it.
+    pub jump_rejection: Option<bool>,
+}
+
+/// The labels in `msg`'s `estimator` status of the controller `node` (fully qualified), if
+/// the message has one; an error naming the value that is missing or not one the
+/// controller takes.
+pub fn controller_labels(
+    msg: &DiagnosticArray,
+    node: &str,
+) -> Option<Result<ControllerLabels, String>> {
+    use smcspo_core::control::{estimator::EstimatorKind, Decoupling, Mode};
+    let name = format!("{}: estimator", node.trim_start_matches('/'));
+    let st = msg.status.iter().find(|s| s.name == name)?;
+    let value = |key: &str| {
+        st.values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.as_str())
+    };
+    let parsed = |key: &str, check: &dyn Fn(&str) -> Result<&'static str, String>| {
+        let v = value(key).ok_or_else(|| format!("status '{name}' has no value '{key}'"))?;
+        check(v).map_err(|e| format!("status '{name}', value '{key}': {e}"))
+    };
+    let labels = (|| {
+        Ok(ControllerLabels {
+            mode: parsed("mode", &|v| v.parse::<Mode>().map(|m| m.as_str()))?.into(),
+            estimator: parsed("estimator", &|v| {
+                v.parse::<EstimatorKind>().map(|k| k.as_str())
+            })?
+            .into(),
+            decoupling: parsed("decoupling", &|v| {
+                v.parse::<Decoupling>().map(|d| d.as_str())
+            })?
+            .into(),
+            jump_rejection: match value("jump_rejection") {
+                None => None,
+                Some("true") => Some(true),
+                Some("false") => Some(false),
+                Some(v) => {
+                    return Err(format!(
+                        "status '{name}', value 'jump_rejection': '{v}' is not true or false"
+                    ))
+                }
+            },
+        })
+    })();
+    Some(labels)
+}
+
+/// The fully qualified name of the simulator whose `<node>: loop` status `msg` carries
+/// (`SimHealth` in `health.rs`; the name is its `hardware_id`).
+pub fn simulator_node(msg: &DiagnosticArray) -> Option<&str> {
+    msg.status
+        .iter()
+        .find(|s| {
+            s.hardware_id.starts_with('/')
+                && s.name
+                    .strip_suffix(": loop")
+                    .is_some_and(|n| n == s.hardware_id.trim_start_matches('/'))
+                && s.values.iter().any(|kv| kv.key == "sim_time_s")
+        })
+        .map(|s| s.hardware_id.as_str())
+}
+
+/// The parameters of the simulator that say who drives it in observe mode.
+pub const PLANT_PARAMETERS: [&str; 2] = ["plant_controller", "plant_bandwidth_hz"];
+
+/// The plant controller as an observe run's mode names it, from the simulator's
+/// [`PLANT_PARAMETERS`] (in that order): `<kind> <bandwidth> Hz`, formed as the offline tool
+/// forms `observe/<kind> <bandwidth> Hz` (`smcspo_core::closed_loop`); `none` (the simulator
+/// applies `joint_effort` from another node) alone.
+pub fn plant_label(values: &[ros2_client::ParameterValue]) -> Result<String, String> {
+    use ros2_client::ParameterValue as V;
+    use smcspo_core::sim::PlantControlKind;
+    let [kind, bandwidth] = values else {
+        return Err(format!(
+            "{} values for the {} parameters {PLANT_PARAMETERS:?}",
+            values.len(),
+            PLANT_PARAMETERS.len()
+        ));
+    };
+    let kind = match kind {
+        V::String(k) => k
+            .parse::<PlantControlKind>()
+            .map_err(|e| format!("parameter 'plant_controller': {e}"))?,
+        V::NotSet => return Err("the simulator has no parameter 'plant_controller'".into()),
+        other => {
+            return Err(format!(
+                "parameter 'plant_controller' is {other:?}, not a string"
+            ))
+        }
+    };
+    if kind == PlantControlKind::None {
+        return Ok(kind.as_str().into());
+    }
+    match bandwidth {
+        V::Double(b) if b.is_finite() && *b > 0.0 => Ok(format!("{} {b} Hz", kind.as_str())),
+        other => Err(format!(
+            "parameter 'plant_bandwidth_hz' is {other:?}, not a positive number"
+        )),
+    }
+}
+
+/// What the nodes reported on `/diagnostics` so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Reported {
+    /// The controller's labels, as it last reported them.
+    pub controller: Option<ControllerLabels>,
+    /// Why a status of the controller could not be read, the last time one could not.
+    pub controller_error: Option<String>,
+    /// Labels the controller reported during the last run before those it ended with (a
+    /// live `estimator` change).
+    pub changed_from: Option<ControllerLabels>,
+    /// The simulator's fully qualified node name.
+    pub simulator: Option<String>,
+}
+
+impl Reported {
+    /// Take what `msg` says of the controller `node` and of the simulator.
+    pub fn update(&mut self, msg: &DiagnosticArray, node: &str) {
+        match controller_labels(msg, node) {
+            Some(Ok(l)) => {
+                if let Some(old) = self.controller.as_ref().filter(|old| **old != l) {
+                    if self.changed_from.is_none() {
+                        self.changed_from = Some(old.clone());
+                    }
+                }
+                self.controller = Some(l);
+            }
+            Some(Err(e)) => self.controller_error = Some(e),
+            None => {}
+        }
+        if let Some(sim) = simulator_node(msg) {
+            if self.simulator.as_deref() != Some(sim) {
+                self.simulator = Some(sim.to_string());
+            }
+        }
+    }
+
+    /// Whether the controller said it observes (commands nothing, publishes no reference).
+    pub fn observing(&self) -> bool {
+        self.controller
+            .as_ref()
+            .is_some_and(|c| c.mode == "observe")
+    }
+
+    /// `meta` with the labels the controller reported (mode `observe` without the plant
+    /// controller, which only the simulator knows); unchanged if it reported none.
+    pub fn label(&self, mut meta: RunMeta) -> RunMeta {
+        if let Some(c) = &self.controller {
+            meta.mode = c.mode.clone();
+            meta.estimator = c.estimator.clone();
+            meta.decoupling = c.decoupling.clone();
+            if let Some(j) = c.jump_rejection {
+                meta.jump_rejection = j;
+            }
+        }
+        meta
+    }
+}
+
 /// Topics of the controller (`controller_ns`, usually `/`) and simulator.
 pub struct Monitor {
     desired: Subscription<JointState>,
@@ -121,6 +308,9 @@ pub struct Monitor {
     /// Only read to be recorded (`--record`): the command and `/clock`.
     effort: Option<Subscription<Float64MultiArray>>,
     clock: Option<Subscription<Clock>>,
+    /// The nodes' `/diagnostics`: the labels of a run ([`Reported`]).
+    diagnostics: Subscription<DiagnosticArray>,
+    reported: RefCell<Reported>,
     pub joint_names: Vec<String>,
     pub arm_names: Vec<String>,
     pub arm_axes: Vec<Axes>,
@@ -171,50 +361,59 @@ impl Monitor {
         let mut wrench_true = Vec::new();
         for a in &arm_names {
             wrench_est.push(
-                node.create_subscription(&format!("/{a}_arm/reaction_wrench"), q.clone())
+                node.create_subscription(&topics::reaction_wrench(a), q.clone())
                     .map_err(e)?,
             );
             wrench_true.push(
-                node.create_subscription(&format!("/sim/{a}_arm/contact_wrench"), q.clone())
+                node.create_subscription(&topics::contact_wrench(a), q.clone())
                     .map_err(e)?,
             );
         }
         Ok(Monitor {
             desired: node
-                .create_subscription("/desired_joint_states", q.clone())
+                .create_subscription(topics::DESIRED, q.clone())
                 .map_err(e)?,
             estimated: node
-                .create_subscription("/smcspo_controller/estimated_joint_states", q.clone())
+                .create_subscription(topics::ESTIMATED, q.clone())
                 .map_err(e)?,
             tau_est: node
-                .create_subscription("/external_torque", q.clone())
+                .create_subscription(topics::EXTERNAL_TORQUE, q.clone())
                 .map_err(e)?,
             wrench_est,
             measured: node
-                .create_subscription("/joint_states", q.clone())
+                .create_subscription(topics::JOINT_STATES, q.clone())
                 .map_err(e)?,
             truth: node
-                .create_subscription("/sim/true_joint_states", q.clone())
+                .create_subscription(topics::TRUE_JOINT_STATES, q.clone())
                 .map_err(e)?,
             tau_true: node
-                .create_subscription("/sim/external_torque", q.clone())
+                .create_subscription(topics::TRUE_EXTERNAL_TORQUE, q.clone())
                 .map_err(e)?,
             wrench_true,
             effort: record
-                .then(|| node.create_subscription("/joint_effort", q.clone()))
+                .then(|| node.create_subscription(topics::JOINT_EFFORT, q.clone()))
                 .transpose()
                 .map_err(e)?,
             clock: record
-                .then(|| node.create_subscription("/clock", q))
+                .then(|| node.create_subscription(topics::CLOCK, q.clone()))
                 .transpose()
                 .map_err(e)?,
+            diagnostics: node.create_subscription("/diagnostics", q).map_err(e)?,
+            reported: RefCell::new(Reported::default()),
             joint_names,
             arm_names,
             arm_axes,
         })
     }
 
-    /// Collect samples until `until`; each sample once all its topics have arrived.
+    /// What the nodes reported on `/diagnostics` so far (the last run's labels).
+    pub fn reported(&self) -> Reported {
+        self.reported.borrow().clone()
+    }
+
+    /// Collect samples until `until`; each sample once all its topics have arrived. The run's
+    /// labels are those the controller reports on `/diagnostics` ([`Reported::label`]); `meta`
+    /// gives the rest, and the labels if it reports none.
     pub async fn collect(&self, until: &Until, meta: RunMeta) -> Run {
         self.collect_recording(until, meta, None).await
     }
@@ -261,6 +460,10 @@ impl Monitor {
             None => futures::future::Either::Right(futures::stream::pending()),
         };
         let mut clk = std::pin::pin!(clk);
+        let mut diag = std::pin::pin!(self.diagnostics.async_stream());
+        self.reported.borrow_mut().changed_from = None;
+        // In observe mode no sample has a reference (the controller publishes none).
+        let mut observing = self.reported.borrow().observing();
         // Record a message on a channel of `rec` (if recording), before the record takes it.
         macro_rules! record {
             ($m:expr, ?$ch:ident) => {
@@ -297,6 +500,12 @@ impl Monitor {
                 Some((i, m)) = next_wrench(&mut w_true) => { record!(m, wrench_true[i]); let k = key(m.header.stamp); partial.entry(k).or_insert_with(|| Partial::new(arms)).wrench_true[i] = Some(wrench_of(&m)); Some(k) }
                 Some(Ok((m, _))) = eff.next() => { record!(m, ?effort); continue }
                 Some(Ok((m, _))) = clk.next() => { record!(m, clock); continue }
+                Some(Ok((m, _))) = diag.next() => {
+                    let mut r = self.reported.borrow_mut();
+                    r.update(&m, CONTROLLER_NODE);
+                    observing = r.observing();
+                    continue
+                }
             };
             // The simulator started again at t = 0 (~/reset, loop_period, a new process): so
             // does the record, without what is left of the old run. Told by the stamps of what
@@ -321,7 +530,7 @@ impl Monitor {
             let ready: Vec<i64> = partial
                 .iter()
                 .filter(|(k, p)| {
-                    p.complete()
+                    p.complete(observing)
                         && (p.estimates_in() || newest_with_estimates.is_some_and(|n| n > **k))
                 })
                 .map(|(k, _)| *k)
@@ -365,7 +574,7 @@ impl Monitor {
             arm_names: self.arm_names.clone(),
             arm_axes: self.arm_axes.clone(),
             samples,
-            meta,
+            meta: self.reported.borrow().label(meta),
         }
     }
 }
@@ -437,6 +646,75 @@ fn put<M: Recordable>(
     }
 }
 
+/// What a run's labels could not be taken from (one line each, for stderr).
+fn label_notes(r: &Reported, meta: &RunMeta) -> Vec<String> {
+    let mut notes = Vec::new();
+    match &r.controller {
+        None => notes.push(format!(
+            "no diagnostics from {CONTROLLER_NODE} (its 'estimator' status on /diagnostics){}: \
+             the run is labelled with the defaults: mode {}, estimator {}, decoupling {}, \
+             jump_rejection {}",
+            r.controller_error
+                .as_ref()
+                .map_or(String::new(), |e| format!(" that could be read ({e})")),
+            meta.mode,
+            meta.estimator,
+            meta.decoupling,
+            meta.jump_rejection
+        )),
+        Some(c) => {
+            if c.jump_rejection.is_none() {
+                notes.push(format!(
+                    "{CONTROLLER_NODE} does not report jump_rejection: the run is labelled {}",
+                    meta.jump_rejection
+                ));
+            }
+            if let Some(old) = &r.changed_from {
+                notes.push(format!(
+                    "{CONTROLLER_NODE} changed during the run (from {old:?} to {c:?}): the run \
+                     is labelled with the last"
+                ));
+            }
+        }
+    }
+    notes
+}
+
+/// Ask the simulator `sim` (fully qualified) its [`PLANT_PARAMETERS`] through its
+/// `~/get_parameters` service (what `ros2 param get` does): [`plant_label`].
+async fn ask_plant(node: &mut RosNode, sim: &str) -> Result<String, String> {
+    use ros2_client::rcl_interfaces::{GetParametersRequest, GetParametersResponse};
+    use ros2_client::{Name, ServiceMapping, ServiceTypeName};
+    const WAIT: Duration = Duration::from_secs(5);
+    let service = format!("{sim}/get_parameters");
+    let name = Name::parse(&service).map_err(|e| format!("{service}: {e:?}"))?;
+    let q = ros2_infra::qos::reliable_waiting(10, Duration::from_millis(100));
+    let client = node
+        .node_mut()
+        .create_client::<GetParametersRequest, GetParametersResponse>(
+            ServiceMapping::Enhanced,
+            &name,
+            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+            q.clone(),
+            q,
+        )
+        .map_err(|e| format!("client of {service}: {e}"))?;
+    let request = GetParametersRequest {
+        names: PLANT_PARAMETERS.iter().map(|p| p.to_string()).collect(),
+    };
+    let call = async {
+        client.wait_for_service(node.node()).await;
+        client.async_call_service(request).await
+    };
+    let response = tokio::time::timeout(WAIT, call)
+        .await
+        .map_err(|_| format!("{service}: no answer within {} s", WAIT.as_secs()))?
+        .map_err(|e| format!("{service}: {e:?}"))?;
+    let values: Vec<ros2_client::ParameterValue> =
+        response.values.into_iter().map(Into::into).collect();
+    plant_label(&values)
+}
+
 async fn next_wrench<S>(streams: &mut [std::pin::Pin<Box<S>>]) -> Option<(usize, WrenchStamped)>
 where
     S: futures::Stream<
@@ -472,6 +750,9 @@ pub fn live_line(s: &Sample, arms: &[String]) -> String {
 pub const HELP: &str = "\
 smcspo_monitor: watch the controller and the simulator over DDS, rebuild the offline record
 from their topics, print a live line every 0.5 s and the metrics of each run as one JSON line.
+The run's mode, estimator, decoupling and jump rejection are what /smcspo_controller reports
+on /diagnostics; in observe mode, the plant controller is the simulator's parameters
+(docs/recording.md).
 
 Usage: smcspo_monitor [OPTIONS] [--ros-args ...]
 
@@ -605,12 +886,46 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
     let mut shutdown = std::pin::pin!(shutdown);
     let mut result = Ok(());
     let mut i = 0;
+    // The plant controller per simulator (fully qualified name), once asked.
+    let mut plants: BTreeMap<String, String> = BTreeMap::new();
     while runs == 0 || i < runs {
         i += 1;
-        let run = tokio::select! {
-            r = mon.collect_recording(&until, RunMeta::new("dds", "spo", "model", noise), recording.as_mut()) => r,
+        // The labels are what the controller reports; these defaults if it reports nothing.
+        let defaults = RunMeta::new("dds", "spo", "model", noise);
+        let mut run = tokio::select! {
+            r = mon.collect_recording(&until, defaults, recording.as_mut()) => r,
             _ = &mut shutdown => break,
         };
+        let reported = mon.reported();
+        for note in label_notes(&reported, &run.meta) {
+            eprintln!("smcspo_monitor: {note}");
+        }
+        if run.meta.mode == "observe" {
+            // Who drives is the simulator's configuration (`plant_controller`), asked once.
+            let plant = match &reported.simulator {
+                None => Err("no diagnostics from a simulator (its '<node>: loop' status)".into()),
+                Some(sim) => match plants.get(sim) {
+                    Some(p) => Ok(p.clone()),
+                    None => {
+                        let asked = tokio::select! {
+                            r = ask_plant(&mut node, sim) => r,
+                            _ = &mut shutdown => break,
+                        };
+                        asked
+                            .inspect(|p| {
+                                plants.insert(sim.clone(), p.clone());
+                            })
+                            .map_err(|e| format!("{sim}: {e}"))
+                    }
+                },
+            };
+            match plant {
+                Ok(p) => run.meta.mode = format!("observe/{p}"),
+                Err(e) => eprintln!(
+                    "smcspo_monitor: the plant controller is unknown ({e}): the run is labelled mode 'observe'"
+                ),
+            }
+        }
         let metrics = if run.samples.len() < 2 {
             Err(format!(
                 "received {} complete samples: are both nodes running on this domain?",
@@ -649,4 +964,209 @@ pub async fn run(args: ros2_infra::args::RosArgs) -> Result<(), String> {
         );
     }
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::diagnostics;
+    use ros2_client::ParameterValue as V;
+    use ros2_infra::msgs::KeyValue;
+    use smcspo_core::control::{estimator::EstimatorKind, Controller, Decoupling, Mode};
+    use smcspo_core::supervise::health::{ControllerHealth, SimHealth};
+    use smcspo_core::supervise::{LoopStats, Supervisor, SupervisorParams};
+
+    /// `/diagnostics` as the controller node publishes it (its health report), configured so.
+    fn controller_diagnostics(
+        node: &str,
+        configure: impl FnOnce(&mut smcspo_core::control::ControlParams),
+    ) -> DiagnosticArray {
+        let mut s = smcspo_core::scenario::setup("IV", None, None).unwrap();
+        configure(&mut s.control);
+        let sup = Supervisor::new(
+            Controller::new(s.model.clone(), s.control).unwrap(),
+            SupervisorParams::default(),
+        );
+        let mut health = ControllerHealth::new(node.trim_start_matches('/'), &s.model);
+        diagnostics(Time::ZERO, node, &health.report(0.0, &sup))
+    }
+
+    #[test]
+    fn the_labels_are_those_the_controller_reports() {
+        let msg = controller_diagnostics(CONTROLLER_NODE, |c| {
+            c.mode = Mode::Observe;
+            c.estimator = EstimatorKind::Momentum;
+            c.decoupling = Decoupling::Paper;
+            c.jump_rejection.enabled = true;
+        });
+        let labels = controller_labels(&msg, CONTROLLER_NODE).unwrap().unwrap();
+        assert_eq!(
+            labels,
+            ControllerLabels {
+                mode: "observe".into(),
+                estimator: "momentum".into(),
+                decoupling: "paper".into(),
+                jump_rejection: Some(true),
+            }
+        );
+        let mut r = Reported::default();
+        r.update(&msg, CONTROLLER_NODE);
+        assert!(r.observing());
+        let meta = r.label(RunMeta::new("dds", "spo", "model", false));
+        assert_eq!(
+            (
+                meta.mode.as_str(),
+                meta.estimator.as_str(),
+                meta.decoupling.as_str(),
+                meta.jump_rejection,
+                meta.scenario.as_str()
+            ),
+            ("observe", "momentum", "paper", true, "dds")
+        );
+        assert!(label_notes(&r, &meta).is_empty());
+        // The defaults, as a controller left to them reports.
+        let msg = controller_diagnostics(CONTROLLER_NODE, |_| {});
+        let l = controller_labels(&msg, CONTROLLER_NODE).unwrap().unwrap();
+        assert_eq!(
+            (l.mode.as_str(), l.estimator.as_str(), l.decoupling.as_str()),
+            ("control", "spo", "model")
+        );
+        assert_eq!(l.jump_rejection, Some(false));
+    }
+
+    #[test]
+    fn another_nodes_status_and_bad_values_are_not_labels() {
+        // Another controller on the domain: not the one whose topics the monitor reads.
+        let other = controller_diagnostics("/left/smcspo_controller", |c| c.mode = Mode::Observe);
+        assert_eq!(controller_labels(&other, CONTROLLER_NODE), None);
+        let mut r = Reported::default();
+        r.update(&other, CONTROLLER_NODE);
+        assert_eq!(r, Reported::default());
+        let meta = r.label(RunMeta::new("dds", "spo", "model", false));
+        assert_eq!(meta.mode, "control");
+        let notes = label_notes(&r, &meta);
+        assert!(
+            notes.len() == 1 && notes[0].contains("no diagnostics from /smcspo_controller"),
+            "{notes:?}"
+        );
+        assert!(notes[0].contains("mode control, estimator spo, decoupling model"));
+
+        let edit = |key: &str, value: Option<&str>| {
+            let mut m = controller_diagnostics(CONTROLLER_NODE, |_| {});
+            let values = &mut m.status[1].values;
+            values.retain(|kv| kv.key != key);
+            if let Some(v) = value {
+                values.push(KeyValue {
+                    key: key.into(),
+                    value: v.into(),
+                });
+            }
+            controller_labels(&m, CONTROLLER_NODE).unwrap()
+        };
+        let err = edit("estimator", None).unwrap_err();
+        assert_eq!(
+            err,
+            "status 'smcspo_controller: estimator' has no value 'estimator'"
+        );
+        let err = edit("mode", Some("drive")).unwrap_err();
+        assert!(
+            err.contains("value 'mode'") && err.contains("drive"),
+            "{err}"
+        );
+        let err = edit("jump_rejection", Some("yes")).unwrap_err();
+        assert!(err.contains("'yes' is not true or false"), "{err}");
+        // An older controller, without jump_rejection: the default, and a note saying so.
+        let l = edit("jump_rejection", None).unwrap();
+        assert_eq!(l.jump_rejection, None);
+        let r = Reported {
+            controller: Some(l),
+            ..Default::default()
+        };
+        let meta = r.label(RunMeta::new("dds", "spo", "model", false));
+        assert!(!meta.jump_rejection);
+        assert!(label_notes(&r, &meta)[0].contains("does not report jump_rejection"));
+    }
+
+    #[test]
+    fn a_live_change_during_the_run_is_told() {
+        let mut r = Reported::default();
+        r.update(
+            &controller_diagnostics(CONTROLLER_NODE, |_| {}),
+            CONTROLLER_NODE,
+        );
+        r.update(
+            &controller_diagnostics(CONTROLLER_NODE, |c| c.estimator = EstimatorKind::Momentum),
+            CONTROLLER_NODE,
+        );
+        let meta = r.label(RunMeta::new("dds", "spo", "model", false));
+        assert_eq!(meta.estimator, "momentum");
+        assert_eq!(r.changed_from.as_ref().unwrap().estimator, "spo");
+        let notes = label_notes(&r, &meta);
+        assert!(notes[0].contains("changed during the run"), "{notes:?}");
+    }
+
+    #[test]
+    fn the_simulator_is_found_by_its_loop_status() {
+        let stats = LoopStats {
+            mode: "realtime".into(),
+            ..Default::default()
+        };
+        let report = SimHealth::default().report("sim/dual_arm_sim", 1.0, &stats, false, false);
+        let msg = diagnostics(Time::ZERO, "/sim/dual_arm_sim", &report);
+        assert_eq!(simulator_node(&msg), Some("/sim/dual_arm_sim"));
+        let mut r = Reported::default();
+        r.update(&msg, CONTROLLER_NODE);
+        assert_eq!(r.simulator.as_deref(), Some("/sim/dual_arm_sim"));
+        assert_eq!(r.controller, None);
+        // The controller's statuses name no simulator.
+        let ctl = controller_diagnostics(CONTROLLER_NODE, |_| {});
+        assert_eq!(simulator_node(&ctl), None);
+    }
+
+    #[test]
+    fn the_plant_controller_is_labelled_as_offline() {
+        // As `smcspo scenario IV --mode observe --plant-controller ...` labels its runs
+        // (crates/smcspo-core/tests/observe.rs: "observe/computed_torque 20 Hz").
+        let label = |k: &str, b: f64| plant_label(&[V::String(k.into()), V::Double(b)]);
+        assert_eq!(
+            label("computed_torque", 20.0).unwrap(),
+            "computed_torque 20 Hz"
+        );
+        assert_eq!(label("pd_gravity", 5.0).unwrap(), "pd_gravity 5 Hz");
+        assert_eq!(label("pd_gravity", 2.5).unwrap(), "pd_gravity 2.5 Hz");
+        assert_eq!(label("none", 5.0).unwrap(), "none");
+        let err = label("pid", 5.0).unwrap_err();
+        assert!(
+            err.contains("'plant_controller'") && err.contains("pid"),
+            "{err}"
+        );
+        let err = label("pd_gravity", f64::NAN).unwrap_err();
+        assert!(err.contains("'plant_bandwidth_hz'"), "{err}");
+        let err = plant_label(&[V::NotSet, V::NotSet]).unwrap_err();
+        assert_eq!(err, "the simulator has no parameter 'plant_controller'");
+        assert!(plant_label(&[]).is_err());
+    }
+
+    #[test]
+    fn observing_a_sample_is_complete_without_a_reference() {
+        let js = |n: usize| {
+            JointState::new(
+                Time::ZERO,
+                &vec![String::new(); n],
+                &[0.0; 2],
+                &[0.0; 2],
+                &[],
+            )
+        };
+        let mut p = Partial::new(1);
+        p.estimated = Some(js(2));
+        p.measured = Some(vec![0.0; 2]);
+        p.truth = Some(js(2));
+        p.tau_true = Some(vec![0.0; 2]);
+        p.wrench_true = vec![Some(Wrench::ZERO)];
+        assert!(!p.complete(false), "controlling, the reference is awaited");
+        assert!(p.complete(true));
+        let s = p.into_sample(1.0, 2);
+        assert!(s.q_ref.len() == 2 && s.q_ref.iter().chain(&s.qd_ref).all(|x| x.is_nan()));
+    }
 }

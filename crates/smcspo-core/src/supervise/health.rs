@@ -179,6 +179,7 @@ impl ControllerHealth {
                 kv("mode", ctl.mode().as_str()),
                 kv("estimator", ctl.params().estimator.as_str()),
                 kv("decoupling", ctl.params().decoupling.as_str()),
+                kv("jump_rejection", ctl.params().jump_rejection.enabled),
                 kv("valid", out.estimate_valid),
                 kv("observer_restarts", ctl.faults()),
             ],
