@@ -46,9 +46,13 @@ control:
   #   - {link: left_ee, mass: 0.1, com: [0, 0, 0], inertia: [ixx, ixy, ixz, iyy, iyz, izz]}
   # (centre of mass and inertia about it in the link's frame; `smcspo identify` fits them).
   payload: []
-  # A tare (~/tare: at rest, the mean estimate becomes the zero) needs every joint's mean
-  # estimated speed over the tare window below this (rad/s).
-  tare_max_speed: 0.02
+  # A tare (~/tare: at rest, the mean estimate becomes the zero) needs the arm at rest: over
+  # the last tare_rest_s every joint within tare_max_speed * tare_rest_s (5 mrad) of where it is
+  # now (theta-hat), i.e. no mean speed above tare_max_speed (rad/s) over any stretch ending now.
+  # Judged on the excursion, not on a mean speed: the paper's noise moves theta-hat by up to
+  # 2.8 mrad at each draw, a creeping plant's excursion grows with the window (docs/compensation.md).
+  tare_max_speed: 0.003
+  tare_rest_s: 1.0
   # A tare averages the estimate over this long (s, an exponential average), so that the
   # position noise is not frozen into the zero.
   tare_window_s: 0.2

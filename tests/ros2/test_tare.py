@@ -53,9 +53,13 @@ def test_tare_at_rest_zeroes_the_false_force_and_is_refused_while_moving(start_n
     spin_until_stamp(peer, got, 1.0, "estimates during the rise")
     r = peer.call(Trigger, f"/{CTL}/tare", Trigger.Request())
     assert not r.success and "the arm is moving: joint '" in r.message, r
-    # At rest: the unmodelled payload reads as a force. The plant, slowed by its friction, still
-    # creeps at 7 mrad/s at 9 s (the tip-frame force then turns by 0.15 N/s, which a tare does
-    # not follow: docs/compensation.md); by 11.5 s it is at 1.3 mrad/s.
+    # The plant, slowed by its friction, still creeps at 7 mrad/s at 9 s (a tare taken then
+    # drifts away at 0.15 N/s as the payload's gravity turns in the tip frame:
+    # docs/compensation.md): refused too, though a mean speed over 0.2 s would let it by.
+    spin_until_stamp(peer, got, 9.0, "estimates while creeping")
+    r = peer.call(Trigger, f"/{CTL}/tare", Trigger.Request())
+    assert not r.success and "the arm is moving: joint '" in r.message, r
+    # At rest by 11.5 s (1.3 mrad/s): the unmodelled payload reads as a force.
     spin_until_stamp(peer, got, 11.5, "estimates at rest")
     before = peak_after(got, 11.0)
     assert before > 0.5, before

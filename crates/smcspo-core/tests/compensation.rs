@@ -5,7 +5,7 @@
 
 mod common;
 
-use smcspo_core::control::{estimator::EstimatorKind, Controller, TareError};
+use smcspo_core::control::{estimator::EstimatorKind, ControlParams, Controller, TareError};
 use smcspo_core::model::{Model, Payload};
 use smcspo_core::params::PerJoint;
 use smcspo_core::scenario::{self, Setup};
@@ -35,9 +35,12 @@ struct Figures {
     free_peak_n: f64,
 }
 
+#[derive(Default)]
 struct Plant {
     plant_payload: bool,
     plant_friction: bool,
+    /// The paper's encoder noise (held ±0.08°).
+    noise: bool,
 }
 
 /// Closed loop at 1 kHz, no noise: the world is `plant`, the controller `setup`'s with `tweak`
@@ -50,7 +53,7 @@ fn run(
     mut each: impl FnMut(f64, &mut Controller, &mut Figures, bool),
 ) -> Figures {
     let mut sim = setup.sim.clone();
-    sim.noise.enabled = false;
+    sim.noise.enabled = plant.noise;
     if plant.plant_friction {
         sim.friction = friction();
     }
@@ -109,6 +112,7 @@ fn friction_compensation_takes_friction_out_of_the_estimate() {
             &Plant {
                 plant_payload: false,
                 plant_friction: false,
+                ..Default::default()
             },
             |c| c.estimator = est,
             10.0,
@@ -117,6 +121,7 @@ fn friction_compensation_takes_friction_out_of_the_estimate() {
         let plant = Plant {
             plant_payload: false,
             plant_friction: true,
+            ..Default::default()
         };
         let raw = run(&setup, &plant, |c| c.estimator = est, 10.0, |_, _, _, _| {});
         let compensated = run(
@@ -160,6 +165,7 @@ fn a_known_payload_leaves_no_false_force_in_free_motion() {
     let plant = Plant {
         plant_payload: true,
         plant_friction: false,
+        ..Default::default()
     };
     let raw = run(&setup, &plant, |_| {}, 6.0, |_, _, _, _| {});
     let known = run(
@@ -180,16 +186,12 @@ fn a_known_payload_leaves_no_false_force_in_free_motion() {
 
 #[test]
 fn a_tare_at_rest_zeroes_the_payload_until_the_arm_moves() {
-    // Case I with its motion 2 s late: at rest until then.
-    let mut setup = scenario::setup("I", None, None).unwrap();
-    for r in setup.control.reference.values_mut() {
-        for m in &mut r.moves {
-            m.start_s += 2.0;
-        }
-    }
+    // Case I with its motion 3 s late: at rest until then (a tare needs 2 s at rest).
+    let setup = case_i_delayed(3.0);
     let plant = Plant {
         plant_payload: true,
         plant_friction: false,
+        ..Default::default()
     };
     let (mut before, mut after_tare, mut moving) = (0.0f64, 0.0f64, 0.0f64);
     let mut refusals = Vec::new();
@@ -198,7 +200,7 @@ fn a_tare_at_rest_zeroes_the_payload_until_the_arm_moves() {
         &setup,
         &plant,
         |_| {},
-        5.0,
+        7.0,
         |t, ctl, _, _| {
             let f = ctl
                 .output()
@@ -210,14 +212,14 @@ fn a_tare_at_rest_zeroes_the_payload_until_the_arm_moves() {
                 if let Err(e) = ctl.tare() {
                     refusals.push(e);
                 }
-            } else if (1.0..1.5).contains(&t) {
+            } else if (1.0..2.5).contains(&t) {
                 before = before.max(f);
-            } else if t >= 1.5 && !tared {
+            } else if t >= 2.5 && !tared {
                 tared = true;
                 ctl.tare().unwrap();
-            } else if (1.501..2.0).contains(&t) {
+            } else if (2.501..3.0).contains(&t) {
                 after_tare = after_tare.max(f);
-            } else if t > 3.0 {
+            } else if t > 4.0 {
                 moving = moving.max(f);
                 if !tried_moving {
                     tried_moving = true;
@@ -247,6 +249,109 @@ fn a_tare_at_rest_zeroes_the_payload_until_the_arm_moves() {
         matches!(last, TareError::Moving { .. }) && last.to_string().contains("is moving: joint '"),
         "{last}"
     );
+}
+
+/// Case I's references `delay_s` late (at rest until then).
+fn case_i_delayed(delay_s: f64) -> Setup {
+    let mut setup = scenario::setup("I", None, None).unwrap();
+    for r in setup.control.reference.values_mut() {
+        for m in &mut r.moves {
+            m.start_s += delay_s;
+        }
+    }
+    setup
+}
+
+#[test]
+fn at_rest_means_stopped_not_slow() {
+    // The paper's noise at rest moves the reading by up to 2.8 mrad at each draw and the arm,
+    // chasing it, by up to 12 mrad: a tare tried every 50 ms over 20 s is accepted every time,
+    // for 3 seeds. With `tare_max_speed` 0 every try is refused, giving the mean speed seen.
+    let plant = Plant {
+        plant_payload: true,
+        noise: true,
+        ..Default::default()
+    };
+    let (mut tried, mut refused, mut fastest) = (0, 0, 0.0f64);
+    for seed in 0..3 {
+        let mut setup = case_i_delayed(60.0);
+        setup.sim.noise.seed = seed;
+        for max in [None, Some(0.0)] {
+            let tweak = |c: &mut ControlParams| {
+                if let Some(m) = max {
+                    c.tare_max_speed = m;
+                }
+            };
+            run(&setup, &plant, tweak, 20.0, |t, ctl, _, _| {
+                let k = (t * 1e3).round() as u64;
+                if k >= 1200 && k.is_multiple_of(50) {
+                    match (ctl.tare(), max) {
+                        (Ok(()), None) => tried += 1,
+                        (Err(TareError::Moving { speed, .. }), Some(_)) => {
+                            fastest = fastest.max(speed.abs())
+                        }
+                        (r, _) => {
+                            refused += 1;
+                            println!("t = {t}: {r:?}");
+                        }
+                    }
+                }
+            });
+        }
+    }
+    println!(
+        "at rest with the paper's noise, 3 seeds: {refused} of {} tares refused; fastest mean \
+         speed over tare_rest_s {fastest:.5} rad/s",
+        tried + refused
+    );
+    assert!(tried > 900 && refused == 0);
+    assert!(fastest > 0.0 && fastest < 0.5 * ControlParams::default().tare_max_speed);
+
+    // Case I's rise on a frictional plant with the payload unmodelled: it still creeps at 9 s
+    // (a tare then drifts away), slowly enough for a mean speed over 0.2 s to pass it; it has
+    // stopped by 11.5 s.
+    let plant = Plant {
+        plant_payload: true,
+        plant_friction: true,
+        ..Default::default()
+    };
+    // Tried every 0.1 s from 9 s until one is taken (the tare then stays).
+    let (mut at_9, mut taken, mut after) = (None, None, 0.0f64);
+    run(
+        &case_i_delayed(0.0),
+        &plant,
+        |_| {},
+        12.0,
+        |t, ctl, _, _| {
+            let k = (t * 1e3).round() as u64;
+            if taken.is_some() {
+                let f = ctl.output().wrench.iter().map(|w| w.force.norm());
+                after = f.fold(after, f64::max);
+            }
+            if k >= 9000 && k.is_multiple_of(100) && taken.is_none() {
+                match ctl.tare() {
+                    Ok(()) => taken = Some(t),
+                    Err(e) if k == 9000 => at_9 = Some(e),
+                    Err(_) => {}
+                }
+            }
+        },
+    );
+    println!(
+        "frictional plant after case I's rise: at 9 s {at_9:?}; first tare taken at {taken:?} s, \
+         |F̂| after it until 12 s at most {after:.4} N"
+    );
+    match &at_9 {
+        Some(e @ TareError::Moving { speed, max, .. }) => {
+            assert!(e.to_string().contains("is moving: joint '"), "{e}");
+            // Under the 20 mrad/s that a mean speed over 0.2 s has to allow for the noise.
+            assert!(speed.abs() > *max && speed.abs() < 0.02, "{e}");
+        }
+        other => panic!("at 9 s: {other:?}"),
+    }
+    assert!(taken.is_some_and(|t| t <= 11.5), "{taken:?}");
+    // It still creeps, below the limit, and the tared force follows slowly.
+    assert!(after < 0.1, "{after}");
 }
 
 #[test]

@@ -6,6 +6,7 @@
 pub mod estimator;
 pub mod jump;
 pub mod linalg;
+pub mod rest;
 /// The references moved to the crate's top level (shared with the simulator).
 pub use crate::reference;
 pub mod spo;
@@ -138,9 +139,12 @@ pub struct ControlParams {
     /// Bodies fixed to the arms that the URDF lacks (a tool, a grasped object), merged into
     /// the model: in M, h, g and J, and so kept out of the estimate.
     pub payload: Vec<Payload>,
-    /// A tare ([`Controller::tare`]) needs every joint's mean estimated speed over the last
-    /// `tare_window_s` below this (rad/s).
+    /// A tare ([`Controller::tare`]) needs the arm at rest: every joint's mean speed over the
+    /// last `tare_rest_s` (the slope of its measured positions: [`rest`]) at most this (rad/s,
+    /// m/s).
     pub tare_max_speed: f64,
+    /// How long the arm must have been at rest for a tare (s).
+    pub tare_rest_s: f64,
     /// A tare takes the mean estimate over this long (s): an exponential average of this time
     /// constant, so that measurement noise is not frozen into the zero.
     pub tare_window_s: f64,
@@ -177,7 +181,8 @@ impl Default for ControlParams {
             reference: BTreeMap::new(),
             friction: Friction::default(),
             payload: Vec::new(),
-            tare_max_speed: 0.02,
+            tare_max_speed: 0.003,
+            tare_rest_s: 1.0,
             tare_window_s: 0.2,
             jump_rejection: JumpRejection::default(),
         }
@@ -239,6 +244,12 @@ impl Validate for ControlParams {
             &format!("{prefix}.tare_max_speed"),
             self.tare_max_speed,
             0.0,
+            10.0,
+        )?;
+        check_range(
+            &format!("{prefix}.tare_rest_s"),
+            self.tare_rest_s,
+            1e-2,
             10.0,
         )?;
         check_range(
@@ -305,12 +316,20 @@ impl ControlParams {
 pub enum TareError {
     #[error("no joint_states received yet")]
     NotStarted,
-    #[error("the estimate has not been valid for the tare window ({window_s} s) yet")]
+    #[error(
+        "the estimate has not been valid for {window_s} s yet (a tare averages it and watches the arm at rest that long)"
+    )]
     NotSettled { window_s: f64 },
     #[error(
-        "the arm is moving: joint '{joint}' at {speed:.4} rad/s on average (a tare needs at most {max} rad/s)"
+        "the arm is moving: joint '{joint}' at {speed:.4} rad/s on average over the last {window_s} s or less (a tare needs at most {max} rad/s)"
     )]
-    Moving { joint: String, speed: f64, max: f64 },
+    Moving {
+        joint: String,
+        /// Its mean speed over the window: the slope of its positions (rad/s, m/s).
+        speed: f64,
+        window_s: f64,
+        max: f64,
+    },
 }
 
 /// Why a measurement was refused; the controller's state is untouched.
@@ -461,11 +480,12 @@ pub struct Controller {
     tau_f: Vec<f64>,
     /// The estimate at the last tare ([`Controller::tare`]), subtracted from every estimate.
     tare: Vec<f64>,
-    /// Exponential averages over `tare_window_s` of the raw estimate and of θ̂̇, and since
-    /// when they have been averaging (from a restart of the observers).
+    /// Exponential average over `tare_window_s` of the raw estimate, and since when it has
+    /// been averaging (from a restart of the observers).
     mean_tau: Vec<f64>,
-    mean_qd: Vec<f64>,
     mean_since: f64,
+    /// The measured positions over the last `tare_rest_s`.
+    rest: rest::RestWindow,
     out: ControlOutput,
     /// The arms paired for the dynamics ([`model::pair`]); their bodies follow the model's.
     pairs: Pairs,
@@ -539,8 +559,8 @@ impl Controller {
             tau_f: vec![0.0; n],
             tare: vec![0.0; n],
             mean_tau: vec![0.0; n],
-            mean_qd: vec![0.0; n],
             mean_since: f64::INFINITY,
+            rest: rest::RestWindow::new(n, params.tare_rest_s),
             out: ControlOutput {
                 effort: vec![0.0; n],
                 q_des: vec![0.0; n],
@@ -1087,10 +1107,8 @@ impl Controller {
             } else {
                 1.0
             };
-            for (i, &v) in vh.iter().enumerate() {
-                let j = o + i;
+            for j in o..o + k {
                 self.mean_tau[j] += w * (out.tau_ext[j] - self.mean_tau[j]);
-                self.mean_qd[j] += w * (v - self.mean_qd[j]);
                 out.tau_ext[j] -= self.tare[j];
             }
             let rot = arm.data.o_m_tip.rot;
@@ -1105,8 +1123,12 @@ impl Controller {
         out.estimate_valid = t >= self.t_valid_from;
         if reinit || !out.estimate_valid {
             self.mean_since = f64::INFINITY;
-        } else if self.mean_since.is_infinite() {
-            self.mean_since = t;
+            self.rest.clear();
+        } else {
+            if self.mean_since.is_infinite() {
+                self.mean_since = t;
+            }
+            self.rest.push(t, &qc);
         }
         self.q_meas = qc;
         Ok(&self.out)
@@ -1115,23 +1137,32 @@ impl Controller {
     /// Zero the estimate here, as one zeroes a force/torque sensor: from now on the mean raw
     /// estimate over the last `tare_window_s` is subtracted from every estimate (torques, and
     /// the wrenches through them). Refused, the tare in use kept, unless the estimate has been
-    /// valid for a window and every joint's mean speed over it is below `tare_max_speed`.
+    /// valid for a window and every joint's mean speed over the last `tare_rest_s` (the slope
+    /// of its measured positions: [`rest`]) is at most `tare_max_speed`.
     /// What a tare removes is a constant offset at this configuration: an unmodelled
     /// payload's gravity torque changes as the arm moves, friction and inertia errors only
     /// act while it moves, so neither stays zeroed once it does.
     pub fn tare(&mut self) -> Result<(), TareError> {
         let t = self.t_prev.ok_or(TareError::NotStarted)?;
-        let window = self.params.tare_window_s;
-        if !self.out.estimate_valid || t - self.mean_since < window {
-            return Err(TareError::NotSettled { window_s: window });
+        let window = self.params.tare_window_s.max(self.params.tare_rest_s);
+        let not_settled = TareError::NotSettled { window_s: window };
+        if !self.out.estimate_valid || t - self.mean_since < self.params.tare_window_s {
+            return Err(not_settled);
         }
+        // Said to be moving once half a window shows it; a shorter slope is the noise's.
         let max = self.params.tare_max_speed;
-        if let Some(j) = (0..self.mean_qd.len()).find(|&j| self.mean_qd[j].abs() > max) {
-            return Err(TareError::Moving {
-                joint: self.joint_name(j),
-                speed: self.mean_qd[j],
-                max,
-            });
+        if self.rest.covers_for(t, 0.5 * self.rest.window_s()) {
+            if let Some(d) = self.rest.largest_speed(t).filter(|d| d.speed.abs() > max) {
+                return Err(TareError::Moving {
+                    joint: self.joint_name(d.joint),
+                    speed: d.speed,
+                    window_s: self.rest.window_s(),
+                    max,
+                });
+            }
+        }
+        if !self.rest.covers(t) {
+            return Err(not_settled);
         }
         self.tare.copy_from_slice(&self.mean_tau);
         Ok(())
