@@ -267,6 +267,110 @@ fn case_iii_collision_is_raised_on_both_arms() {
     }
 }
 
+/// How far a collision has moved the joints `after_s` after its first touch: the true positions
+/// of `case` against the same run without its contact (no noise), the largest difference over
+/// the joints (rad), and the true joint-1 torque then; also the first touch's stamp.
+fn trace_of_contact(case: &str, after_s: f64) -> (f64, f64, f64) {
+    let setup = scenario::setup(case, None, None).unwrap();
+    let opts = LoopOptions {
+        noise: Some(false),
+        ..Default::default()
+    };
+    let with = smcspo_core::closed_loop::run(&setup, &opts).unwrap();
+    let mut free = setup.clone();
+    free.sim.contact.enabled = false;
+    let without = smcspo_core::closed_loop::run(&free, &opts).unwrap();
+    let i0 = with
+        .samples
+        .iter()
+        .position(|s| s.tau_ext_true.iter().any(|x| *x != 0.0))
+        .expect("a contact");
+    let t0 = with.samples[i0].t;
+    let (a, b) = with
+        .samples
+        .iter()
+        .zip(&without.samples)
+        .find(|(a, _)| a.t >= t0 + after_s - 1e-9)
+        .unwrap();
+    assert_eq!(a.t, b.t);
+    let dq = a
+        .q_true
+        .iter()
+        .zip(&b.q_true)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    (t0, dq, a.tau_ext_true[0])
+}
+
+/// Why case III cannot be detected within 20 ms of its first touch: by then the contact has
+/// moved no joint by as much as one count of a 17-bit encoder (2π/2¹⁷ = 48 µrad), a hundredth
+/// of the paper's noise amplitude (±1.4 mrad). No estimator of any kind can tell it from the
+/// noise before the joints have moved. Printed with `paper_III` and the `impact` preset for
+/// comparison (docs/detection.md).
+#[test]
+fn case_iii_leaves_no_trace_in_the_encoders_for_20_ms() {
+    let count_17_bit = std::f64::consts::TAU / 131_072.0;
+    let noise = scenario::setup("III", None, None)
+        .unwrap()
+        .sim
+        .noise
+        .amplitude_rad;
+    for case in ["III", "paper_III", "impact"] {
+        for after in [0.01, 0.02, 0.04] {
+            let (t0, dq, tau) = trace_of_contact(case, after);
+            eprintln!(
+                "{case}: first touch at {t0:.3} s; {:.0} ms later the joints are {dq:.2e} rad from where they would be without the contact ({:.2} counts of a 17-bit encoder, {:.4} of the paper's noise amplitude); true joint-1 torque {tau:.4} N m",
+                after * 1e3,
+                dq / count_17_bit,
+                dq / noise
+            );
+            if case == "III" && after == 0.02 {
+                assert!(dq < count_17_bit && dq < noise / 100.0, "{dq}");
+            }
+        }
+    }
+}
+
+/// A hard hit (the `impact` preset: case III's arms and pads meeting at 0.21 rad/s, 40 times
+/// case III's speed, on a contact 20 times stiffer): the shipped collision level raises it on
+/// both arms, once, with noise and without, both estimators, 0.10–0.12 s after the first
+/// touch: the estimate's rise to 0.1 N·m (about 40 ms) plus `raise_s` (60 ms). Printed for
+/// docs/detection.md.
+#[test]
+fn an_impact_is_raised_on_both_arms_within_0_15_s() {
+    for est in [SPO, MOMENTUM] {
+        for noise in [false, true] {
+            let o = run(&spec("impact", est, noise));
+            for a in 0..2 {
+                let start = o.contact_start[a].expect("the pads meet");
+                let col = &o.raised[a][Level::Collision as usize];
+                assert_eq!(col.len(), 1, "{est:?} noise {noise} arm {a}: {col:?}");
+                let delay = col[0] - start;
+                let true_col = o.true_collision[a].expect("the torque passes 0.1 N m");
+                eprintln!(
+                    "impact {est:?} noise {noise} arm {a}: first touch {start:.3} s, collision raised +{delay:.3} s; the true torque passes {COLLISION_TORQUE} N m at +{:.3} s; contact raised {:?}",
+                    true_col - start,
+                    o.raised[a][Level::Contact as usize].first().map(|t| t - start)
+                );
+                assert!(delay > 0.0 && delay <= 0.15, "{delay}");
+            }
+        }
+    }
+    // With jump rejection the noise stays above 0.1 N·m for at most 4 ms (docs/detection.md),
+    // so the collision level can raise after 6 ms (1.5×) instead of 60.
+    let mut s = spec("impact", SPO, true);
+    s.jump = true;
+    s.params.collision.raise_s = 0.006;
+    let o = run(&s);
+    for a in 0..2 {
+        let start = o.contact_start[a].unwrap();
+        let col = &o.raised[a][Level::Collision as usize];
+        assert_eq!(col.len(), 1, "jump rejection, arm {a}: {col:?}");
+        let delay = col[0] - start;
+        eprintln!("impact, jump rejection, collision raise_s 6 ms, arm {a}: raised +{delay:.3} s");
+        assert!(delay > 0.0 && delay <= 0.06, "{delay}");
+    }
+}
+
 /// The shipped collision threshold on every joint (N·m; `shipped_yaml_is_the_defaults`).
 const COLLISION_TORQUE: f64 = 0.1;
 
