@@ -61,6 +61,8 @@ impl Partial {
     }
 
     fn into_sample(self, t: f64, n: usize) -> Sample {
+        // The controller publishes its estimates only while they are valid.
+        let estimate_valid = self.estimates_in();
         // Observing, the reference the robot's own controller follows is on no topic: unknown
         // (NaN; the tracking metrics come out NaN, `null` in JSON, and the plots skip it).
         let (q_ref, qd_ref) = match self.desired {
@@ -101,6 +103,7 @@ impl Partial {
             // No topic carries the perturbation: not recorded.
             psi_est: Vec::new(),
             psi_true: Vec::new(),
+            estimate_valid,
         }
     }
 }

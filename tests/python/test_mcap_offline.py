@@ -2,9 +2,10 @@
 `mcap-ros2-support` (decodes with the schema's own definition text) and `rosbags` (decodes with
 its built-in ROS 2 Jazzy types, and again with types parsed from the file's definitions).
 
-Every message decodes; each topic has one message per CSV row; stamps, log and publish times
-are the row's t; the fields are the CSV's columns; the schemas are rosbag2's (the installed
-Jazzy .msg files, nested types after the separator).
+Every message decodes; each topic has one message per CSV row, the estimates one per row after
+the controller's warm-up (the node withholds them until its estimate is valid: `warmup_s`,
+0.1 s); stamps, log and publish times are the row's t; the fields are the CSV's columns; the
+schemas are rosbag2's (the installed Jazzy .msg files, nested types after the separator).
 
 Build first: cargo build --release --bin smcspo.
 """
@@ -37,6 +38,17 @@ TOPICS = {
     **{f"/{a}_arm/reaction_wrench": "geometry_msgs/msg/WrenchStamped" for a in ARMS},
     **{f"/sim/{a}_arm/contact_wrench": "geometry_msgs/msg/WrenchStamped" for a in ARMS},
 }
+
+# Withheld by the controller node while its estimate is not valid.
+ESTIMATES = {"/external_torque", *(f"/{a}_arm/reaction_wrench" for a in ARMS)}
+WARMUP_S = 0.1
+
+
+def first_row(topic: str, ts: list[float]) -> int:
+    """The row of a topic's first message."""
+    if topic not in ESTIMATES:
+        return 0
+    return next(i for i, t in enumerate(ts) if t >= WARMUP_S - 1e-9)
 
 
 def venv_share() -> Path:
@@ -121,9 +133,13 @@ def test_both_readers_decode_every_message_one_per_row_with_the_rows_stamps(offl
         for schema, channel, message, ros_msg in make_reader(
                 f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(log_time_order=False):
             got[channel.topic].append((message.log_time, message.publish_time, ros_msg))
-    assert {t: len(v) for t, v in got.items()} == {t: n for t in TOPICS}
+    want_counts = {t: n - first_row(t, ts) for t in TOPICS}
+    assert want_counts["/external_torque"] == n - 100, "case IV's first 0.1 s at 1 kHz"
+    assert {t: len(v) for t, v in got.items()} == want_counts
     for topic, msgs in got.items():
-        for i, (log, pub, m) in enumerate(msgs):
+        i0 = first_row(topic, ts)
+        for k, (log, pub, m) in enumerate(msgs):
+            i = i0 + k
             want = stamp_ns(ts[i])
             assert log == want, (topic, i)
             if hasattr(m, "header"):
@@ -133,7 +149,8 @@ def test_both_readers_decode_every_message_one_per_row_with_the_rows_stamps(offl
                 assert m.clock.sec * 10**9 + m.clock.nanosec == want
     # Fields against the CSV's columns (a few rows across the run).
     joints = [f"{a}_joint_{i}" for a in ARMS for i in (1, 2, 3)]
-    for i in (0, 1, n // 2, n - 1):
+    i0 = first_row("/external_torque", ts)
+    for i in (0, 1, i0, n // 2, n - 1):
         row = rows[i]
         col = lambda suffix: [float(row[f"{j}_{suffix}"]) for j in joints]  # noqa: E731
         js = got["/joint_states"][i][2]
@@ -148,13 +165,16 @@ def test_both_readers_decode_every_message_one_per_row_with_the_rows_stamps(offl
         assert list(got["/desired_joint_states"][i][2].position) == col("ref_rad")
         assert list(got["/smcspo_controller/estimated_joint_states"][i][2].velocity) == \
             col("est_vel_rad_s")
-        assert list(got["/external_torque"][i][2].effort) == col("tau_ext_est_nm")
+        if i >= i0:
+            assert list(got["/external_torque"][i - i0][2].effort) == col("tau_ext_est_nm")
         assert list(got["/sim/true_joint_states"][i][2].position) == col("true_rad")
         assert list(got["/sim/external_torque"][i][2].effort) == col("tau_ext_true_nm")
         for a, tip in ARMS.items():
             for topic, kind in ((f"/{a}_arm/reaction_wrench", "est"),
                                 (f"/sim/{a}_arm/contact_wrench", "true")):
-                w = got[topic][i][2]
+                if topic in ESTIMATES and i < i0:
+                    continue
+                w = got[topic][i - first_row(topic, ts)][2]
                 assert w.header.frame_id == tip, topic
                 assert [w.wrench.force.x, w.wrench.force.y, w.wrench.force.z] == \
                     [float(row[f"{a}_force_{x}_{kind}_n"]) for x in "xyz"]
@@ -169,14 +189,14 @@ def test_both_readers_decode_every_message_one_per_row_with_the_rows_stamps(offl
         for c in reader.connections:
             assert c.msgdef.data == rosbag2_definition(c.msgtype)
             own.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-        assert {c.topic: c.msgcount for c in reader.connections} == {t: n for t in TOPICS}
+        assert {c.topic: c.msgcount for c in reader.connections} == want_counts
         for c, log, raw in reader.messages():
             a = jazzy.deserialize_cdr(raw, c.msgtype)
             b = own.deserialize_cdr(raw, c.msgtype)
             k = counts[c.topic]
-            assert log == stamp_ns(ts[k]), (c.topic, k)
+            assert log == stamp_ns(ts[first_row(c.topic, ts) + k]), (c.topic, k)
             if hasattr(a, "header"):
                 assert a.header.stamp.sec * 10**9 + a.header.stamp.nanosec == log
                 assert b.header.frame_id == a.header.frame_id
             counts[c.topic] += 1
-    assert dict(counts) == {t: n for t in TOPICS}
+    assert dict(counts) == want_counts

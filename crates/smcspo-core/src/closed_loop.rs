@@ -104,6 +104,7 @@ pub fn sample(world: &World, out: &ControlOutput, q_meas: &[f64]) -> Sample {
         psi_est: out.psi_hat.clone(),
         // Needs the next interval's velocity: filled by `finish`.
         psi_true: Vec::new(),
+        estimate_valid: out.estimate_valid,
     }
 }
 

@@ -85,6 +85,10 @@ pub struct Sample {
     /// knowledge, `θ̈ − α3 ū` (eq 30), as the mean over the control interval ending at `t`
     /// ([`crate::perturbation`]); empty when unknown (the first sample, the DDS monitor).
     pub psi_true: Vec<f64>,
+    /// Whether the estimate was valid (`ControlOutput::estimate_valid`): not during the
+    /// warm-up after a start or an observer restart, when the controller node withholds the
+    /// estimated torques and wrenches. Recorded over DDS: whether they arrived.
+    pub estimate_valid: bool,
 }
 
 /// Description of a run, carried into the metrics, tables and plot titles.
@@ -286,6 +290,7 @@ pub mod testing {
                 external_active: false,
                 psi_est: Vec::new(),
                 psi_true: Vec::new(),
+                estimate_valid: true,
             };
             fill(t, &mut s);
             run.samples.push(s);

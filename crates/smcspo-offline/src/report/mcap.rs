@@ -16,10 +16,9 @@
 //!
 //! The channels are [`PairChannels`]' (the DDS monitor's recording has the same). In observe
 //! mode the controller commands nothing: no `/joint_effort` and no `/desired_joint_states`.
-//! One difference with the nodes: the controller node withholds `/external_torque` and the
-//! reaction wrenches while its estimate is not valid (`warmup_s` after a start or an observer
-//! restart); a [`Run`]'s samples do not say when that was, so the record has them in every
-//! sample, the observer's transient from the first cycle (`docs/recording.md`).
+//! As the controller node does, `/external_torque` and the reaction wrenches are left out while
+//! the estimate is not valid (`Sample::estimate_valid`: `warmup_s` after a start or an
+//! observer restart; `docs/recording.md`).
 
 use std::path::Path;
 
@@ -141,10 +140,13 @@ pub fn write_run_mcap(
         }
         let m = JointState::new(st, names, &s.q_est, &s.qd_est, &[]);
         rec.write(&mut t.estimated, &m, ns).map_err(e)?;
-        let m = JointState::new(st, names, &[], &[], &s.tau_ext_est);
-        rec.write(&mut t.tau_est, &m, ns).map_err(e)?;
-        for (i, (c, w)) in t.wrench_est.iter_mut().zip(&s.wrench_est).enumerate() {
-            rec.write(c, &wrench(st, i, w), ns).map_err(e)?;
+        // As the controller node: no estimated torques or wrenches while not valid.
+        if s.estimate_valid {
+            let m = JointState::new(st, names, &[], &[], &s.tau_ext_est);
+            rec.write(&mut t.tau_est, &m, ns).map_err(e)?;
+            for (i, (c, w)) in t.wrench_est.iter_mut().zip(&s.wrench_est).enumerate() {
+                rec.write(c, &wrench(st, i, w), ns).map_err(e)?;
+            }
         }
         rec.write(&mut t.clock, &Clock { clock: st }, ns)
             .map_err(e)?;
@@ -242,6 +244,25 @@ mod tests {
             err.to_string().contains("/nonexistent-dir-smcspo/run.mcap"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn no_estimates_while_not_valid_as_the_node() {
+        // Valid from the third of five samples on.
+        let run = synthetic_run(5, 1e-3, 2, 1, |t, s| s.estimate_valid = t > 1.5e-3);
+        let dir = std::env::temp_dir().join(format!("smcspo-run-mcap-v-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let counts = write_run_mcap(&run, &frames(), &dir.join("run.mcap")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        for (topic, c) in &counts {
+            let estimate = topic == "/external_torque" || topic.ends_with("/reaction_wrench");
+            let want = if estimate && !topic.starts_with("/sim/") {
+                3
+            } else {
+                5
+            };
+            assert_eq!(*c, want, "{topic}: {counts:?}");
+        }
     }
 
     #[test]
