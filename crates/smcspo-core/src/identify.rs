@@ -61,6 +61,86 @@ impl Recording {
     }
 }
 
+/// Why a robot's reports could not be made a [`Recording`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReportsError {
+    #[error("{got} reports; at least 3 are needed")]
+    TooFew { got: usize },
+    #[error("report {index}: the stamp {t} s is not after the previous one, {prev} s")]
+    NotIncreasing { index: usize, t: f64, prev: f64 },
+    #[error(
+        "a gap of {gap} s after t = {t} s (the median interval is {median} s): identification needs a continuous recording; cut it there"
+    )]
+    Gap { t: f64, gap: f64, median: f64 },
+}
+
+/// A [`Recording`] from a robot's state reports as a driver publishes them (`joint_states`:
+/// stamps that jitter, positions measured at the stamp, and the effort that acted up to it,
+/// which is what a drive's current reading or a simulator's applied command gives):
+/// `t` strictly increasing, `q` and `effort` row-major with `n` values per report.
+///
+/// Resampled at the median interval `dt` from the first stamp: positions by linear
+/// interpolation; the torque over `[g, g + dt)` is the effort of the first report at or after
+/// the interval's middle (the report that covers it). A gap over 3 `dt` is refused, naming it.
+pub fn recording_from_reports(
+    t: &[f64],
+    q: &[f64],
+    effort: &[f64],
+    n: usize,
+) -> Result<Recording, ReportsError> {
+    if t.len() < 3 {
+        return Err(ReportsError::TooFew { got: t.len() });
+    }
+    // Not after (a NaN is not either).
+    let after = |w: &[f64]| w[1].partial_cmp(&w[0]) == Some(std::cmp::Ordering::Greater);
+    if let Some(i) = t.windows(2).position(|w| !after(w)) {
+        return Err(ReportsError::NotIncreasing {
+            index: i + 1,
+            t: t[i + 1],
+            prev: t[i],
+        });
+    }
+    let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_by(f64::total_cmp);
+    let dt = dts[dts.len() / 2];
+    if let Some(i) = t.windows(2).position(|w| w[1] - w[0] > 3.0 * dt) {
+        return Err(ReportsError::Gap {
+            t: t[i],
+            gap: t[i + 1] - t[i],
+            median: dt,
+        });
+    }
+    let (t0, last) = (t[0], t[t.len() - 1]);
+    let mut rec = Recording::new(n);
+    let mut qi = vec![0.0; n];
+    // k: the report at or after the grid point; m: the one at or after the interval's middle.
+    let (mut k, mut m) = (0usize, 0usize);
+    for i in 0.. {
+        let g = t0 + i as f64 * dt;
+        let mid = g + 0.5 * dt;
+        if mid > last {
+            break;
+        }
+        while t[k] < g {
+            k += 1;
+        }
+        while t[m] < mid {
+            m += 1;
+        }
+        if k == 0 || t[k] == g {
+            qi.copy_from_slice(&q[k * n..(k + 1) * n]);
+        } else {
+            let w = (g - t[k - 1]) / (t[k] - t[k - 1]);
+            let (a, b) = (&q[(k - 1) * n..k * n], &q[k * n..(k + 1) * n]);
+            for ((x, a), b) in qi.iter_mut().zip(a).zip(b) {
+                *x = a + w * (b - a);
+            }
+        }
+        rec.push(g, &qi, &effort[m * n..(m + 1) * n]);
+    }
+    Ok(rec)
+}
+
 /// What to fit.
 #[derive(Clone, Debug)]
 pub struct IdentifyOptions {
@@ -943,4 +1023,73 @@ pub fn excite(
     let steps = ((1e-3 / world.dt()).round() as usize).max(1);
     let rec = record(&mut world, &mut ctl, &traj, ex.duration_s, steps)?;
     Ok((rec, notes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reports_at_a_steady_rate_shift_the_effort_by_one() {
+        // 1 kHz, 2 joints; report k's effort acted over [t(k-1), t(k)).
+        let t: Vec<f64> = (0..10).map(|k| k as f64 * 1e-3).collect();
+        let q: Vec<f64> = (0..10).flat_map(|k| [k as f64, -(k as f64)]).collect();
+        let e: Vec<f64> = (0..10).flat_map(|k| [10.0 * k as f64, 1.0]).collect();
+        let r = recording_from_reports(&t, &q, &e, 2).unwrap();
+        assert_eq!(r.len(), 9, "the last report closes the last interval");
+        for (i, &ti) in t.iter().enumerate().take(9) {
+            assert!((r.t[i] - ti).abs() < 1e-15);
+            assert!((r.q[2 * i] - i as f64).abs() < 1e-9, "{:?}", r.q);
+            assert_eq!(
+                r.tau[2 * i],
+                10.0 * (i + 1) as f64,
+                "the next report's effort"
+            );
+        }
+    }
+
+    #[test]
+    fn jittered_reports_are_resampled_at_the_median_interval() {
+        // A ramp q = 2 t sampled with ±0.3 ms of jitter about 2 ms: interpolated exactly.
+        let jitter = [
+            0.0, 0.3, -0.2, 0.1, -0.3, 0.2, 0.0, -0.1, 0.3, -0.2, 0.1, 0.0,
+        ];
+        let t: Vec<f64> = jitter
+            .iter()
+            .enumerate()
+            .map(|(k, j)| (2.0 * k as f64 + j) * 1e-3)
+            .collect();
+        let q: Vec<f64> = t.iter().map(|t| 2.0 * t).collect();
+        let e: Vec<f64> = (0..t.len()).map(|k| k as f64).collect();
+        let r = recording_from_reports(&t, &q, &e, 1).unwrap();
+        let dt = r.t[1] - r.t[0];
+        assert!((dt - 2e-3).abs() < 0.31e-3, "{dt}");
+        for (i, (&g, &x)) in r.t.iter().zip(&r.q).enumerate() {
+            assert!((x - 2.0 * g).abs() < 1e-12, "{i}: {x} at {g}");
+            // The torque over [g, g + dt): the report covering its middle.
+            let m = t.iter().position(|&tk| tk >= g + 0.5 * dt).unwrap();
+            assert_eq!(r.tau[i], m as f64);
+        }
+    }
+
+    #[test]
+    fn gaps_disorder_and_too_few_are_refused() {
+        let q = [0.0; 6];
+        let e = [0.0; 6];
+        let gap = recording_from_reports(&[0.0, 0.001, 0.002, 0.01, 0.011, 0.012], &q, &e, 1);
+        assert!(
+            matches!(gap, Err(ReportsError::Gap { t, .. }) if t == 0.002),
+            "{gap:?}"
+        );
+        assert!(gap.unwrap_err().to_string().contains("after t = 0.002 s"));
+        let back = recording_from_reports(&[0.0, 0.001, 0.001, 0.002], &q[..4], &e[..4], 1);
+        assert!(
+            matches!(back, Err(ReportsError::NotIncreasing { index: 2, .. })),
+            "{back:?}"
+        );
+        assert!(matches!(
+            recording_from_reports(&[0.0, 1.0], &q[..2], &e[..2], 1),
+            Err(ReportsError::TooFew { got: 2 })
+        ));
+    }
 }

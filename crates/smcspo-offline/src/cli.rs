@@ -164,8 +164,8 @@ enum Command {
     },
     /// Fit joint friction and a payload per arm by least squares on the model's regressor,
     /// from a multi-sine excitation of the preset's simulated plant (contact and forces off),
-    /// or from a recorded run's CSV, and write a `control:` YAML that the controller and
-    /// `smcspo scenario --params` accept.
+    /// or from a recorded run's CSV, or from a robot's `joint_states` in a rosbag2 MCAP bag,
+    /// and write a `control:` YAML that the controller and `smcspo scenario --params` accept.
     Identify {
         /// A preset name or a YAML file (its robot, initial positions, the plant).
         #[arg(long, default_value = "IV")]
@@ -177,8 +177,20 @@ enum Command {
         #[arg(long)]
         params: Option<PathBuf>,
         /// Fit a recorded run instead (columns t_s, <joint>_meas_rad, <joint>_effort_nm).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "bag")]
         csv: Option<PathBuf>,
+        /// Fit a robot's recorded state instead: a rosbag2 bag in MCAP (its directory or a
+        /// .mcap file), sensor_msgs/JointState on --topic with positions and efforts of every
+        /// joint of the model (docs/compensation.md, "On a real robot").
+        #[arg(long)]
+        bag: Option<PathBuf>,
+        /// The bag's JointState topic.
+        #[arg(long, default_value = "/joint_states", requires = "bag")]
+        topic: String,
+        /// Also write the recording that was fitted (the excitation's, or the bag's resampled)
+        /// as a CSV that --csv reads.
+        #[arg(long)]
+        write_csv: Option<PathBuf>,
         /// Length of the excitation (s).
         #[arg(long, default_value_t = 20.0)]
         duration: f64,
@@ -380,6 +392,9 @@ fn run(cmd: Command) -> Result<(), String> {
             robot,
             params,
             csv,
+            bag,
+            topic,
+            write_csv,
             duration,
             amplitude,
             noise,
@@ -389,12 +404,17 @@ fn run(cmd: Command) -> Result<(), String> {
             out,
         } => {
             let setup = scenario::setup(&name, robot.robot()?.as_ref(), params.as_deref())?;
-            let (rec, notes, source) = match &csv {
-                Some(path) => {
-                    let rec = identify_cmd::read_csv(path, &setup.model.joint_names())?;
+            let joints = setup.model.joint_names();
+            let (rec, notes, source) = match (&csv, &bag) {
+                (Some(path), _) => {
+                    let rec = identify_cmd::read_csv(path, &joints)?;
                     (rec, Vec::new(), path.display().to_string())
                 }
-                None => {
+                (None, Some(path)) => {
+                    let (rec, notes) = identify_cmd::read_bag(path, &topic, &joints)?;
+                    (rec, notes, format!("{} ({topic})", path.display()))
+                }
+                (None, None) => {
                     let ex = smcspo_core::identify::Excitation {
                         duration_s: duration,
                         amplitude_rad: amplitude,
@@ -424,6 +444,10 @@ fn run(cmd: Command) -> Result<(), String> {
                 half_window,
                 ..Default::default()
             };
+            if let Some(p) = &write_csv {
+                identify_cmd::write_csv(p, &rec, &joints)?;
+                eprintln!("wrote {}", p.display());
+            }
             let yaml = identify_cmd::fit(&setup, &rec, &opts, &source, &notes)?;
             match out {
                 Some(p) => {

@@ -23,17 +23,6 @@ pub fn read_csv(path: &Path, joints: &[String]) -> Result<Recording, String> {
             .position(|h| *h == name)
             .ok_or_else(|| format!("{}: no column '{name}'", path.display()))
     };
-    let sanitize = |s: &str| -> String {
-        s.chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect()
-    };
     let t_col = col("t_s")?;
     let q_cols = joints
         .iter()
@@ -68,6 +57,181 @@ pub fn read_csv(path: &Path, joints: &[String]) -> Result<Recording, String> {
         rec.push(t, &q, &e);
     }
     Ok(rec)
+}
+
+/// Write a recording as the CSV [`read_csv`] reads: `t_s`, then `<joint>_meas_rad` and
+/// `<joint>_effort_nm` per joint (the effort acting from that row's time to the next).
+pub fn write_csv(path: &Path, rec: &Recording, joints: &[String]) -> Result<(), String> {
+    use std::fmt::Write as _;
+    let n = joints.len();
+    let mut out = String::from("t_s");
+    for suffix in ["meas_rad", "effort_nm"] {
+        for j in joints {
+            let _ = write!(out, ",{}_{suffix}", sanitize(j));
+        }
+    }
+    out.push('\n');
+    for k in 0..rec.len() {
+        let _ = write!(out, "{}", rec.t[k]);
+        for x in rec.q[k * n..(k + 1) * n]
+            .iter()
+            .chain(&rec.tau[k * n..(k + 1) * n])
+        {
+            let _ = write!(out, ",{x}");
+        }
+        out.push('\n');
+    }
+    std::fs::write(path, out).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A joint name as a CSV column's prefix (the offline CSV's form).
+fn sanitize(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Read a recording from a rosbag2 recording in MCAP (`ros2 bag record -s mcap`, `smcspo_monitor
+/// --record`): a `.mcap` file, or a bag directory and its `.mcap` files in name order. The
+/// `sensor_msgs/msg/JointState` messages on `topic` give the positions and efforts of every
+/// joint of the model, found by name in each message (in any order, other joints ignored);
+/// their header stamps (or the log time where a stamp is zero) are resampled uniformly
+/// ([`identify::recording_from_reports`]: the effort reported at a stamp is taken to have
+/// acted up to it, as a drive's torque reading and our simulator's `joint_states` do).
+/// Messages without every joint are skipped and counted in the notes.
+pub fn read_bag(
+    path: &Path,
+    topic: &str,
+    joints: &[String],
+) -> Result<(Recording, Vec<String>), String> {
+    use ros2_infra::msgs::{decode_cdr, JointState};
+    use smcspo_mcap::mcap;
+    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let files: Vec<std::path::PathBuf> = if path.is_dir() {
+        let mut f: Vec<_> = std::fs::read_dir(path)
+            .map_err(|e| at(&e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+            .collect();
+        f.sort();
+        if f.is_empty() {
+            return Err(at(
+                &"a directory without .mcap files (only MCAP bags are read)",
+            ));
+        }
+        f
+    } else {
+        vec![path.to_path_buf()]
+    };
+    let n = joints.len();
+    // (stamp in ns, positions, efforts) per usable message.
+    let mut reports: Vec<(i64, Vec<f64>, Vec<f64>)> = Vec::new();
+    let mut topics = std::collections::BTreeSet::new();
+    let (mut partial, mut no_effort, mut seen) = (0usize, 0usize, 0usize);
+    let mut missing: Option<String> = None;
+    let mut index = vec![0usize; n];
+    for file in &files {
+        let bytes = std::fs::read(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let stream =
+            mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", file.display()))?;
+        for m in stream {
+            let m = m.map_err(|e| format!("{}: {e}", file.display()))?;
+            if m.channel.topic != topic {
+                topics.insert(m.channel.topic.clone());
+                continue;
+            }
+            let ty = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+            if ty != "sensor_msgs/msg/JointState" || m.channel.message_encoding != "cdr" {
+                return Err(format!(
+                    "{}: topic '{topic}' carries '{ty}' ({}), not sensor_msgs/msg/JointState in CDR",
+                    file.display(),
+                    m.channel.message_encoding
+                ));
+            }
+            seen += 1;
+            let js: JointState = decode_cdr(&m.data)
+                .map_err(|e| format!("{}: message {seen} on '{topic}': {e}", file.display()))?;
+            let mut complete = true;
+            for (i, j) in joints.iter().enumerate() {
+                match js.name.iter().position(|x| x == j) {
+                    Some(k) if k < js.position.len() => index[i] = k,
+                    _ => {
+                        complete = false;
+                        missing.get_or_insert_with(|| j.clone());
+                    }
+                }
+            }
+            if !complete {
+                partial += 1;
+                continue;
+            }
+            if index.iter().any(|&k| k >= js.effort.len()) {
+                no_effort += 1;
+                continue;
+            }
+            let ns = match js.header.stamp.to_nanos() {
+                0 => m.log_time as i64,
+                ns => ns,
+            };
+            reports.push((
+                ns,
+                index.iter().map(|&k| js.position[k]).collect(),
+                index.iter().map(|&k| js.effort[k]).collect(),
+            ));
+        }
+    }
+    if seen == 0 {
+        return Err(at(&format!(
+            "no message on '{topic}' (topics: {})",
+            topics.into_iter().collect::<Vec<_>>().join(", ")
+        )));
+    }
+    if reports.is_empty() {
+        return Err(at(&match (missing, no_effort) {
+            (Some(j), _) if partial == seen => format!(
+                "no message on '{topic}' has every joint of the model: '{j}' is missing"
+            ),
+            _ => format!(
+                "no message on '{topic}' has efforts for every joint: identification needs the torque applied (joint_states effort)"
+            ),
+        }));
+    }
+    // In stamp order, a repeated stamp once; times from the first stamp (in integer ns first:
+    // an epoch stamp in f64 seconds keeps only about 0.2 µs).
+    reports.sort_by_key(|r| r.0);
+    reports.dedup_by_key(|r| r.0);
+    let ns0 = reports[0].0;
+    let t0 = ns0 as f64 * 1e-9;
+    let t: Vec<f64> = reports.iter().map(|r| (r.0 - ns0) as f64 * 1e-9).collect();
+    let q: Vec<f64> = reports.iter().flat_map(|r| r.1.iter().copied()).collect();
+    let e: Vec<f64> = reports.iter().flat_map(|r| r.2.iter().copied()).collect();
+    // From the bag's first stamp, as a run's CSV from 0: `skip_s` means the same.
+    let rec = identify::recording_from_reports(&t, &q, &e, n).map_err(|e| at(&e))?;
+    let mut notes = vec![format!(
+        "{} messages on '{topic}' from {} file(s), resampled to {} samples at {:.3} ms from the bag's first stamp ({t0:.3} s)",
+        reports.len(),
+        files.len(),
+        rec.len(),
+        1e3 * (rec.t.get(1).copied().unwrap_or(0.0) - rec.t[0])
+    )];
+    if partial > 0 {
+        notes.push(format!(
+            "{partial} of {seen} messages skipped: not every joint of the model (e.g. '{}')",
+            missing.unwrap_or_default()
+        ));
+    }
+    if no_effort > 0 {
+        notes.push(format!(
+            "{no_effort} of {seen} messages skipped: no efforts"
+        ));
+    }
+    Ok((rec, notes))
 }
 
 /// Fit and render: the YAML text (with the report as comments) and the report for stderr.
