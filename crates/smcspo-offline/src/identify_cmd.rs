@@ -2,6 +2,7 @@
 //! friction and payloads ([`smcspo_core::identify`]) and write a `control:` YAML that the
 //! controller node (`control_params_file`) and `smcspo scenario --params` accept.
 
+use crate::report::csv::sanitize;
 use smcspo_core::identify::{self, IdentifyOptions, Recording};
 use smcspo_core::scenario::Setup;
 use std::path::Path;
@@ -82,19 +83,6 @@ pub fn write_csv(path: &Path, rec: &Recording, joints: &[String]) -> Result<(), 
         out.push('\n');
     }
     std::fs::write(path, out).map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// A joint name as a CSV column's prefix (the offline CSV's form).
-fn sanitize(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// Read a recording from a rosbag2 recording in MCAP (`ros2 bag record -s mcap`, `smcspo_monitor

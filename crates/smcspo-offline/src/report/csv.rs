@@ -56,7 +56,7 @@ type ArmColumn = (&'static str, fn(&Sample) -> &[Wrench<LinkFrame>]);
 const ARM_COLUMNS: [ArmColumn; 2] = [("true", |s| &s.wrench_true), ("est", |s| &s.wrench_est)];
 
 /// Replaces anything outside `[A-Za-z0-9_]` by `_` so names are safe CSV column names.
-fn sanitize(name: &str) -> String {
+pub(crate) fn sanitize(name: &str) -> String {
     name.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '_' {
