@@ -77,6 +77,8 @@ struct RunSpec<'a> {
     params: DetectionParams,
     /// `control.jump_rejection.enabled` (docs/noise.md).
     jump: bool,
+    /// `control.design.lambda_d`, if not the file's.
+    lambda_d: Option<f64>,
 }
 
 /// The closed loop of `closed_loop::run` (the simulator in lockstep, the supervised
@@ -86,6 +88,9 @@ fn run(spec: &RunSpec) -> Outcome {
     let mut setup = scenario::setup(spec.case, None, None).unwrap();
     setup.sim.noise.seed = spec.seed;
     setup.control.jump_rejection.enabled = spec.jump;
+    if let Some(l) = spec.lambda_d {
+        setup.control.design.lambda_d = l;
+    }
     let opts = LoopOptions {
         estimator: Some(spec.estimator),
         noise: Some(spec.noise),
@@ -217,6 +222,7 @@ fn spec(case: &str, estimator: EstimatorKind, noise: bool) -> RunSpec<'_> {
         duration_s: None,
         params: DetectionParams::default(),
         jump: false,
+        lambda_d: None,
     }
 }
 
@@ -646,6 +652,46 @@ fn trade_off_table_with_jump_rejection() {
                     o.first_above[j]
                 );
             }
+        }
+    }
+}
+
+/// Jump rejection with a higher observer bandwidth: per λd, case I's noise (3 seeds x 600 s)
+/// and the impact's first times above each level after the touch.
+#[test]
+#[ignore]
+fn bandwidth_for_impacts() {
+    for l in [120.0, 240.0, 360.0] {
+        let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
+        let mut peak = vec![0.0f64; 6];
+        for seed in [0, 1, 2] {
+            let mut s = spec("I", SPO, true);
+            s.seed = seed;
+            s.jump = true;
+            s.lambda_d = Some(l);
+            s.duration_s = Some(600.0);
+            let o = run(&s);
+            for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
+                *pk = pk.max(o.free_peak[j]);
+                for (x, f) in lg.iter_mut().zip(&o.free_longest[j]) {
+                    *x = x.max(*f);
+                }
+            }
+        }
+        println!("λd {l}, jump rejection, case I noise 3 x 600 s: peak |τ̂| {peak:.3?}");
+        for (j, x) in longest.iter().enumerate() {
+            println!("  joint {j}: longest above {GRID:?}: {x:.3?}");
+        }
+        let mut s = spec("impact", SPO, true);
+        s.jump = true;
+        s.lambda_d = Some(l);
+        let o = run(&s);
+        println!("λd {l} impact: contact start {:?}", o.contact_start);
+        for j in [0, 1, 2, 3] {
+            println!(
+                "  joint {j}: first above {GRID:?}: {:.3?}",
+                o.first_above[j]
+            );
         }
     }
 }
