@@ -1,7 +1,8 @@
 """`smcspo identify --bag`: friction and payload fitted from a robot's `joint_states` recorded in
-a rosbag2 MCAP bag, the bag written by an independent writer (`rosbags`) as a robot driver's
-recording would look: epoch stamps with jitter, the joints in the driver's order among others
-(a gripper), the effort that acted up to each stamp, another topic beside it.
+a rosbag2 MCAP bag, the bag written by independent writers (`rosbags`; foxglove's `mcap_ros2`
+in zstd and lz4 chunks, as `ros2 bag record -s mcap` compresses) as a robot driver's recording
+would look: epoch stamps with jitter, the joints in the driver's order among others (a
+gripper), the effort that acted up to each stamp, another topic beside it.
 
 The data are the simulator's: `smcspo identify --write-csv` saves the excitation it fits
 (params/plants/plant_error.yaml: known friction and payload), and the fit from the bag must
@@ -20,8 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from mcap.writer import CompressionType
+from mcap_ros2.writer import Writer as McapRos2Writer
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from test_mcap_offline import rosbag2_definition
 
 ROOT = Path(__file__).resolve().parents[2]
 EPOCH_S = 1_765_000_000.0
@@ -52,38 +56,59 @@ def joints_of(rows) -> list[str]:
     return [c[: -len("_meas_rad")] for c in rows[0] if c.endswith("_meas_rad")]
 
 
-def write_bag(path: Path, rows, *, effort: bool = True, drop: str | None = None,
-              topic: str = "/joint_states", jitter_s: float = 1e-4):
-    """A driver's recording of the run in `rows` (1 kHz): a state read every 1 ms ± `jitter_s`
-    (its stamp), the positions then (interpolated between the rows), and the effort that acted
-    up to it (the command of the row before)."""
+def driver_reports(rows, *, drop: str | None = None, jitter_s: float = 1e-4):
+    """A driver's recording of the run in `rows` (1 kHz): a state read every 1 ms ± `jitter_s`,
+    stamped then (ns since the epoch), the joints in the driver's order and a gripper's, the
+    positions then (interpolated between the rows), the effort that acted up to it (the
+    command of the row before)."""
     rng = random.Random(7)
-    joints = [j for j in joints_of(rows) if j != drop]
-    order = joints[:]
+    order = [j for j in joints_of(rows) if j != drop]
     rng.shuffle(order)
     names = order + ["gripper_finger_joint"]
     ts = [float(r["t_s"]) for r in rows]
+    for k in range(1, len(rows) - 1):
+        s = ts[k] + rng.uniform(-jitter_s, jitter_s)
+        i = k if s > ts[k] else k - 1  # ts[i] < s <= ts[i + 1]
+        a = (s - ts[i]) / (ts[i + 1] - ts[i])
+        pos = [(1 - a) * float(rows[i][f"{j}_meas_rad"]) + a * float(rows[i + 1][f"{j}_meas_rad"])
+               for j in order] + [0.01]
+        eff = [float(rows[i][f"{j}_effort_nm"]) for j in order] + [0.0]
+        t = EPOCH_S + s
+        sec = int(t)
+        yield k, sec, int(round((t - sec) * 1e9)), names, pos, eff
+
+
+def write_bag(path: Path, rows, *, effort: bool = True, drop: str | None = None,
+              topic: str = "/joint_states"):
+    """The driver's recording as a rosbag2 bag directory, written by `rosbags` (uncompressed
+    MCAP), with another topic beside it."""
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         js = w.add_connection(topic, JointState.__msgtype__, typestore=TYPES)
         other = w.add_connection("/chatter", String.__msgtype__, typestore=TYPES)
-        for k in range(1, len(rows) - 1):
-            s = ts[k] + rng.uniform(-jitter_s, jitter_s)
-            i = k if s > ts[k] else k - 1  # ts[i] < s <= ts[i + 1]
-            a = (s - ts[i]) / (ts[i + 1] - ts[i])
-            pos = [(1 - a) * float(rows[i][f"{j}_meas_rad"]) + a * float(rows[i + 1][f"{j}_meas_rad"])
-                   for j in order] + [0.01]
-            eff = [float(rows[i][f"{j}_effort_nm"]) for j in order] + [0.0]
-            t = EPOCH_S + s
-            sec = int(t)
-            stamp = Time(sec=sec, nanosec=int(round((t - sec) * 1e9)))
-            msg = JointState(header=Header(stamp=stamp, frame_id=""), name=names,
-                             position=np.array(pos), velocity=np.array([], dtype=np.float64),
+        for k, sec, nsec, names, pos, eff in driver_reports(rows, drop=drop):
+            msg = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
+                             name=names, position=np.array(pos),
+                             velocity=np.array([], dtype=np.float64),
                              effort=np.array(eff if effort else [], dtype=np.float64))
-            ns = sec * 10**9 + stamp.nanosec
+            ns = sec * 10**9 + nsec
             w.write(js, ns, TYPES.serialize_cdr(msg, JointState.__msgtype__))
             if k % 100 == 0:
                 w.write(other, ns, TYPES.serialize_cdr(String(data="hello"),
                                                        String.__msgtype__))
+
+
+def write_compressed_mcap(path: Path, rows, compression: CompressionType):
+    """The same recording as one .mcap file in compressed chunks, written by foxglove's
+    `mcap_ros2` (as libmcap, which `ros2 bag record -s mcap` uses, compresses by default)."""
+    with open(path, "wb") as f:
+        w = McapRos2Writer(f, compression=compression)
+        schema = w.register_msgdef("sensor_msgs/msg/JointState",
+                                   rosbag2_definition("sensor_msgs/msg/JointState"))
+        for _, sec, nsec, names, pos, eff in driver_reports(rows):
+            msg = {"header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""},
+                   "name": names, "position": pos, "velocity": [], "effort": eff}
+            w.write_message("/joint_states", schema, msg, log_time=sec * 10**9 + nsec)
+        w.finish()
 
 
 def test_a_drivers_bag_gives_the_simulators_fit(binary, excitation, tmp_path):
@@ -105,6 +130,20 @@ def test_a_drivers_bag_gives_the_simulators_fit(binary, excitation, tmp_path):
     assert all(abs(x - 0.1) < 0.003 for x in fit["friction"]["coulomb"]), fit["friction"]
     print("bag fit:", fit["friction"]["viscous"], fit["friction"]["coulomb"],
           [p["mass"] for p in fit["payload"]])
+
+
+@pytest.mark.parametrize("compression", [CompressionType.ZSTD, CompressionType.LZ4])
+def test_compressed_chunks_as_ros2_bag_record_writes_them(binary, excitation, tmp_path,
+                                                          compression):
+    rows, ref = excitation
+    path = tmp_path / "excite_0.mcap"
+    write_compressed_mcap(path, rows, compression)
+    out = tmp_path / "fit.yaml"
+    identify(binary, "--bag", str(path), "--out", str(out))
+    fit = yaml.safe_load(out.read_text())["control"]
+    for a, b in zip(fit["payload"], ref["payload"]):
+        assert abs(a["mass"] - b["mass"]) <= 0.02 * b["mass"], (a, b)
+    assert all(abs(x - 0.05) < 0.002 for x in fit["friction"]["viscous"]), fit["friction"]
 
 
 def test_bags_that_cannot_be_fitted_are_refused_naming_why(binary, excitation, tmp_path):
