@@ -191,6 +191,15 @@ enum Command {
         /// as a CSV that --csv reads.
         #[arg(long)]
         write_csv: Option<PathBuf>,
+        /// Write the excitation (--duration, --amplitude, about the preset's initial positions)
+        /// as a trajectory_msgs/JointTrajectory YAML for a robot's trajectory controller
+        /// (`ros2 topic pub --once TOPIC trajectory_msgs/msg/JointTrajectory "$(cat FILE)"`),
+        /// and fit nothing.
+        #[arg(long, conflicts_with_all = ["csv", "bag"])]
+        write_excitation: Option<PathBuf>,
+        /// With --write-excitation: the time to move to the excitation's start first (s).
+        #[arg(long, default_value_t = 2.0)]
+        lead: f64,
         /// Length of the excitation (s).
         #[arg(long, default_value_t = 20.0)]
         duration: f64,
@@ -395,6 +404,8 @@ fn run(cmd: Command) -> Result<(), String> {
             bag,
             topic,
             write_csv,
+            write_excitation,
+            lead,
             duration,
             amplitude,
             noise,
@@ -404,6 +415,27 @@ fn run(cmd: Command) -> Result<(), String> {
             out,
         } => {
             let setup = scenario::setup(&name, robot.robot()?.as_ref(), params.as_deref())?;
+            if let Some(p) = &write_excitation {
+                if !(lead.is_finite() && lead >= 0.0) {
+                    return Err(format!(
+                        "--lead: must be a time of at least 0 s, got {lead}"
+                    ));
+                }
+                let q0 = smcspo_core::closed_loop::build(&setup, &Default::default())?
+                    .0
+                    .positions()
+                    .to_vec();
+                let traj =
+                    smcspo_core::identify::excitation(&setup.model, &q0, duration, amplitude);
+                let yaml = identify_cmd::excitation_yaml(&traj, lead);
+                std::fs::write(p, yaml).map_err(|e| format!("{}: {e}", p.display()))?;
+                eprintln!(
+                    "wrote {} ({} points, {duration} s after a {lead} s move to the start)",
+                    p.display(),
+                    traj.points.len()
+                );
+                return Ok(());
+            }
             let joints = setup.model.joint_names();
             let (rec, notes, source) = match (&csv, &bag) {
                 (Some(path), _) => {

@@ -89,7 +89,7 @@ pub fn write_csv(path: &Path, rec: &Recording, joints: &[String]) -> Result<(), 
 /// --record`): a `.mcap` file, or a bag directory and its `.mcap` files in name order. The
 /// `sensor_msgs/msg/JointState` messages on `topic` give the positions and efforts of every
 /// joint of the model, found by name in each message (in any order, other joints ignored);
-/// their header stamps (or the log time where a stamp is zero) are resampled uniformly
+/// their header stamps (the log times if no message is stamped) are resampled uniformly
 /// ([`identify::recording_from_reports`]: the effort reported at a stamp is taken to have
 /// acted up to it, as a drive's torque reading and our simulator's `joint_states` do).
 /// Messages without every joint are skipped and counted in the notes.
@@ -118,8 +118,8 @@ pub fn read_bag(
         vec![path.to_path_buf()]
     };
     let n = joints.len();
-    // (stamp in ns, positions, efforts) per usable message.
-    let mut reports: Vec<(i64, Vec<f64>, Vec<f64>)> = Vec::new();
+    // (header stamp in ns, log time in ns, positions, efforts) per usable message.
+    let mut reports: Vec<(i64, i64, Vec<f64>, Vec<f64>)> = Vec::new();
     let mut topics = std::collections::BTreeSet::new();
     let (mut partial, mut no_effort, mut seen) = (0usize, 0usize, 0usize);
     let mut missing: Option<String> = None;
@@ -163,12 +163,9 @@ pub fn read_bag(
                 no_effort += 1;
                 continue;
             }
-            let ns = match js.header.stamp.to_nanos() {
-                0 => m.log_time as i64,
-                ns => ns,
-            };
             reports.push((
-                ns,
+                js.header.stamp.to_nanos(),
+                m.log_time as i64,
                 index.iter().map(|&k| js.position[k]).collect(),
                 index.iter().map(|&k| js.effort[k]).collect(),
             ));
@@ -190,6 +187,14 @@ pub fn read_bag(
             ),
         }));
     }
+    // The header stamps (simulated time may start at 0); the log times where no message is
+    // stamped.
+    let unstamped = reports.iter().all(|r| r.0 == 0);
+    if unstamped {
+        for r in &mut reports {
+            r.0 = r.1;
+        }
+    }
     // In stamp order, a repeated stamp once; times from the first stamp (in integer ns first:
     // an epoch stamp in f64 seconds keeps only about 0.2 µs).
     reports.sort_by_key(|r| r.0);
@@ -197,8 +202,8 @@ pub fn read_bag(
     let ns0 = reports[0].0;
     let t0 = ns0 as f64 * 1e-9;
     let t: Vec<f64> = reports.iter().map(|r| (r.0 - ns0) as f64 * 1e-9).collect();
-    let q: Vec<f64> = reports.iter().flat_map(|r| r.1.iter().copied()).collect();
-    let e: Vec<f64> = reports.iter().flat_map(|r| r.2.iter().copied()).collect();
+    let q: Vec<f64> = reports.iter().flat_map(|r| r.2.iter().copied()).collect();
+    let e: Vec<f64> = reports.iter().flat_map(|r| r.3.iter().copied()).collect();
     // From the bag's first stamp, as a run's CSV from 0: `skip_s` means the same.
     let rec = identify::recording_from_reports(&t, &q, &e, n).map_err(|e| at(&e))?;
     let mut notes = vec![format!(
@@ -208,6 +213,9 @@ pub fn read_bag(
         rec.len(),
         1e3 * (rec.t.get(1).copied().unwrap_or(0.0) - rec.t[0])
     )];
+    if unstamped {
+        notes.push("no message has a header stamp: timed by the bag's log times".into());
+    }
     if partial > 0 {
         notes.push(format!(
             "{partial} of {seen} messages skipped: not every joint of the model (e.g. '{}')",
@@ -220,6 +228,42 @@ pub fn read_bag(
         ));
     }
     Ok((rec, notes))
+}
+
+/// An excitation as `trajectory_msgs/msg/JointTrajectory` in YAML, the form `ros2 topic pub`
+/// takes: the header's zero stamp means "start on reception", and every point is `lead_s` later
+/// than in `traj`, so that a trajectory controller first moves the arm from wherever it is to
+/// the excitation's start (the first point, close to `q0`), as ros2_control's JTC and our
+/// controller interpolate to a trajectory's first point over its `time_from_start`.
+pub fn excitation_yaml(traj: &smcspo_core::reference::Trajectory, lead_s: f64) -> String {
+    use std::fmt::Write as _;
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut out = format!(
+        "# {} points, {:.2} s after a {lead_s} s move to the start (smcspo identify --write-excitation)\n\
+         header: {{stamp: {{sec: 0, nanosec: 0}}, frame_id: ''}}\njoint_names: [{}]\npoints:\n",
+        traj.points.len(),
+        traj.points.last().map_or(0.0, |p| p.time_from_start),
+        traj.joint_names.join(", ")
+    );
+    for p in &traj.points {
+        let t = p.time_from_start + lead_s;
+        let sec = t.floor();
+        let nanosec = (((t - sec) * 1e9).round() as u64).min(999_999_999);
+        let _ = writeln!(
+            out,
+            "  - {{positions: [{}], velocities: [{}], accelerations: [{}], effort: [], time_from_start: {{sec: {}, nanosec: {nanosec}}}}}",
+            list(&p.positions),
+            list(&p.velocities),
+            list(&p.accelerations),
+            sec as i64
+        );
+    }
+    out
 }
 
 /// Fit and render: the YAML text (with the report as comments) and the report for stderr.
