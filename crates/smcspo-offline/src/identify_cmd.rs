@@ -283,3 +283,71 @@ pub fn fit(
     fit.notes.extend(notes.iter().cloned());
     Ok(fit.to_yaml(source))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use smcspo_core::reference::{Trajectory, TrajectoryPoint};
+
+    #[test]
+    fn the_excitation_yaml_is_a_joint_trajectory_shifted_by_the_lead() {
+        let traj = Trajectory {
+            start: None,
+            joint_names: vec!["a".into(), "b".into()],
+            points: vec![
+                TrajectoryPoint {
+                    time_from_start: 0.02,
+                    positions: vec![0.1, -0.2],
+                    velocities: vec![1.0, 0.0],
+                    accelerations: vec![0.5, -0.5],
+                },
+                TrajectoryPoint {
+                    time_from_start: 1.5,
+                    positions: vec![0.3, 1e-17],
+                    velocities: vec![-0.0, 2.0],
+                    accelerations: vec![0.0, 0.0],
+                },
+            ],
+        };
+        let text = excitation_yaml(&traj, 2.0);
+        // Read back as the fields of trajectory_msgs/msg/JointTrajectory.
+        #[derive(serde::Deserialize)]
+        struct Time {
+            sec: i64,
+            nanosec: u64,
+        }
+        #[derive(serde::Deserialize)]
+        struct Point {
+            positions: Vec<f64>,
+            velocities: Vec<f64>,
+            accelerations: Vec<f64>,
+            effort: Vec<f64>,
+            time_from_start: Time,
+        }
+        #[derive(serde::Deserialize)]
+        struct Header {
+            stamp: Time,
+        }
+        #[derive(serde::Deserialize)]
+        struct Msg {
+            header: Header,
+            joint_names: Vec<String>,
+            points: Vec<Point>,
+        }
+        let m: Msg = serde_yaml_ng::from_str(&text).unwrap();
+        assert_eq!((m.header.stamp.sec, m.header.stamp.nanosec), (0, 0));
+        assert_eq!(m.joint_names, ["a", "b"]);
+        let t: Vec<(i64, u64)> = m
+            .points
+            .iter()
+            .map(|p| (p.time_from_start.sec, p.time_from_start.nanosec))
+            .collect();
+        assert_eq!(t, [(2, 20_000_000), (3, 500_000_000)]);
+        for (p, q) in m.points.iter().zip(&traj.points) {
+            assert_eq!(p.positions, q.positions, "to the bit");
+            assert_eq!(p.velocities, q.velocities);
+            assert_eq!(p.accelerations, q.accelerations);
+            assert!(p.effort.is_empty());
+        }
+    }
+}
