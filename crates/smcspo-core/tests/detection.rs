@@ -588,13 +588,14 @@ fn thresholds_are_checked_against_the_model() {
 
 /// Case I with the paper's noise, 3 seeds x 600 s: per joint the peak |τ̂| and its longest
 /// stretch above each level of [`GRID`], printed under `label`.
-fn print_noise_stretches(label: &str, est: EstimatorKind, jump: bool) {
+fn print_noise_stretches(label: &str, est: EstimatorKind, jump: bool, lambda_d: Option<f64>) {
     let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
     let mut peak = vec![0.0f64; 6];
     for seed in [0, 1, 2] {
         let mut s = spec("I", est, true);
         s.seed = seed;
         s.jump = jump;
+        s.lambda_d = lambda_d;
         s.duration_s = Some(600.0);
         let o = run(&s);
         for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
@@ -617,7 +618,7 @@ fn print_noise_stretches(label: &str, est: EstimatorKind, jump: bool) {
 #[ignore]
 fn trade_off_table() {
     for est in [SPO, MOMENTUM] {
-        print_noise_stretches(&format!("{est:?}"), est, false);
+        print_noise_stretches(&format!("{est:?}"), est, false, None);
         for noise in [false, true] {
             let o = run(&spec("III", est, noise));
             println!(
@@ -639,7 +640,7 @@ fn trade_off_table() {
 #[test]
 #[ignore]
 fn trade_off_table_with_jump_rejection() {
-    print_noise_stretches("jump rejection", SPO, true);
+    print_noise_stretches("jump rejection", SPO, true, None);
     for case in ["III", "paper_III"] {
         for noise in [false, true] {
             let mut s = spec(case, SPO, noise);
@@ -662,26 +663,7 @@ fn trade_off_table_with_jump_rejection() {
 #[ignore]
 fn bandwidth_for_impacts() {
     for l in [120.0, 240.0, 360.0] {
-        let mut longest = vec![vec![0.0f64; GRID.len()]; 6];
-        let mut peak = vec![0.0f64; 6];
-        for seed in [0, 1, 2] {
-            let mut s = spec("I", SPO, true);
-            s.seed = seed;
-            s.jump = true;
-            s.lambda_d = Some(l);
-            s.duration_s = Some(600.0);
-            let o = run(&s);
-            for (j, (pk, lg)) in peak.iter_mut().zip(&mut longest).enumerate() {
-                *pk = pk.max(o.free_peak[j]);
-                for (x, f) in lg.iter_mut().zip(&o.free_longest[j]) {
-                    *x = x.max(*f);
-                }
-            }
-        }
-        println!("λd {l}, jump rejection, case I noise 3 x 600 s: peak |τ̂| {peak:.3?}");
-        for (j, x) in longest.iter().enumerate() {
-            println!("  joint {j}: longest above {GRID:?}: {x:.3?}");
-        }
+        print_noise_stretches(&format!("λd {l}, jump rejection"), SPO, true, Some(l));
         let mut s = spec("impact", SPO, true);
         s.jump = true;
         s.lambda_d = Some(l);
