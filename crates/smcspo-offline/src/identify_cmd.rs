@@ -85,6 +85,78 @@ pub fn write_csv(path: &Path, rec: &Recording, joints: &[String]) -> Result<(), 
     std::fs::write(path, out).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The storage files of a rosbag2 bag directory, in recording order: its `metadata.yaml`'s
+/// `relative_file_paths` (refused unless the storage is MCAP, uncompressed per file), or
+/// without one its `.mcap` files by their split index (`name_2.mcap` before `name_10.mcap`).
+fn bag_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
+    let meta = dir.join("metadata.yaml");
+    if meta.is_file() {
+        #[derive(serde::Deserialize)]
+        struct Info {
+            #[serde(default)]
+            storage_identifier: String,
+            #[serde(default)]
+            compression_mode: String,
+            relative_file_paths: Vec<String>,
+        }
+        #[derive(serde::Deserialize)]
+        struct Meta {
+            rosbag2_bagfile_information: Info,
+        }
+        let text =
+            std::fs::read_to_string(&meta).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let info = serde_yaml_ng::from_str::<Meta>(&text)
+            .map_err(|e| format!("{}: {e}", meta.display()))?
+            .rosbag2_bagfile_information;
+        if info.storage_identifier != "mcap" {
+            return Err(format!(
+                "{}: storage '{}': only MCAP bags are read (`ros2 bag convert` makes one)",
+                meta.display(),
+                info.storage_identifier
+            ));
+        }
+        if !info.compression_mode.is_empty() && !info.compression_mode.eq_ignore_ascii_case("none")
+        {
+            return Err(format!(
+                "{}: compression mode '{}': decompress the bag first (MCAP's own chunk compression is read)",
+                meta.display(),
+                info.compression_mode
+            ));
+        }
+        return Ok(info
+            .relative_file_paths
+            .iter()
+            .map(|f| dir.join(f))
+            .collect());
+    }
+    let mut f: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    if f.is_empty() {
+        return Err(format!(
+            "{}: neither metadata.yaml nor .mcap files (only MCAP bags are read)",
+            dir.display()
+        ));
+    }
+    // rosbag2 names its splits `<name>_<index>.mcap`: by name, then by index as a number.
+    f.sort_by_key(|p| {
+        let stem = p
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("")
+            .to_string();
+        match stem.rsplit_once('_') {
+            Some((name, i)) if i.parse::<u64>().is_ok() => {
+                (name.to_string(), i.parse::<u64>().ok(), stem)
+            }
+            _ => (stem.clone(), None, stem),
+        }
+    });
+    Ok(f)
+}
+
 /// Read a recording from a rosbag2 recording in MCAP (`ros2 bag record -s mcap`, `smcspo_monitor
 /// --record`): a `.mcap` file, or a bag directory and its `.mcap` files in name order. The
 /// `sensor_msgs/msg/JointState` messages on `topic` give the positions and efforts of every
@@ -101,19 +173,8 @@ pub fn read_bag(
     use ros2_infra::msgs::{decode_cdr, JointState};
     use smcspo_mcap::mcap;
     let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let files: Vec<std::path::PathBuf> = if path.is_dir() {
-        let mut f: Vec<_> = std::fs::read_dir(path)
-            .map_err(|e| at(&e))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-            .collect();
-        f.sort();
-        if f.is_empty() {
-            return Err(at(
-                &"a directory without .mcap files (only MCAP bags are read)",
-            ));
-        }
-        f
+    let files = if path.is_dir() {
+        bag_files(path)?
     } else {
         vec![path.to_path_buf()]
     };
@@ -288,6 +349,47 @@ pub fn fit(
 mod tests {
     use super::*;
     use smcspo_core::reference::{Trajectory, TrajectoryPoint};
+
+    #[test]
+    fn a_bags_files_in_recording_order_and_other_storage_refused() {
+        let dir = std::env::temp_dir().join(format!("smcspo-bag-files-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in ["r_10.mcap", "r_2.mcap", "r_1.mcap", "notes.txt"] {
+            std::fs::write(dir.join(f), b"").unwrap();
+        }
+        let names = |v: Vec<std::path::PathBuf>| -> Vec<String> {
+            v.iter()
+                .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+                .collect()
+        };
+        // Without metadata.yaml: by split index as a number.
+        assert_eq!(
+            names(bag_files(&dir).unwrap()),
+            ["r_1.mcap", "r_2.mcap", "r_10.mcap"]
+        );
+        // With it: its list, as it orders them.
+        let meta = |storage: &str, mode: &str| {
+            format!(
+                "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: {storage}\n  compression_mode: '{mode}'\n  relative_file_paths:\n  - r_2.mcap\n  - r_10.mcap\n"
+            )
+        };
+        std::fs::write(dir.join("metadata.yaml"), meta("mcap", "")).unwrap();
+        assert_eq!(names(bag_files(&dir).unwrap()), ["r_2.mcap", "r_10.mcap"]);
+        std::fs::write(dir.join("metadata.yaml"), meta("sqlite3", "")).unwrap();
+        let e = bag_files(&dir).unwrap_err();
+        assert!(e.contains("storage 'sqlite3': only MCAP bags"), "{e}");
+        std::fs::write(dir.join("metadata.yaml"), meta("mcap", "FILE")).unwrap();
+        let e = bag_files(&dir).unwrap_err();
+        assert!(e.contains("compression mode 'FILE'"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        let empty = std::env::temp_dir().join(format!("smcspo-bag-empty-{}", std::process::id()));
+        std::fs::create_dir_all(&empty).unwrap();
+        assert!(bag_files(&empty)
+            .unwrap_err()
+            .contains("neither metadata.yaml nor .mcap"));
+        std::fs::remove_dir_all(&empty).unwrap();
+    }
 
     #[test]
     fn the_excitation_yaml_is_a_joint_trajectory_shifted_by_the_lead() {
