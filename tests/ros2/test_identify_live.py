@@ -10,6 +10,7 @@ Build first: cargo build --release --bins.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import time
 
@@ -62,17 +63,29 @@ def test_excite_record_and_fit_a_robot_over_dds(spawn_rust, peer, tmp_path):
     recorded: list[tuple[int, bytes]] = []
     peer.node.create_subscription(JointState, "/joint_states",
                                   lambda b: recorded.append((time.time_ns(), b)), DEEP, raw=True)
-    start_node(spawn_rust, peer, CTL_EXE, CTL, *HOLD)
+    ctl = start_node(spawn_rust, peer, CTL_EXE, CTL, *HOLD)
     peer.spin_for(0.5)
     start_node(spawn_rust, peer, SIM_EXE, SIM, *HOLD, "-p", "noise:=false",
                "-p", f"sim_params_file:={ROOT / 'params/plants/plant_error.yaml'}")
     peer.spin_until(lambda: len(recorded) > 500, 20.0, "0.5 s of joint_states")
     pub = peer.node.create_publisher(JointTrajectory, f"/{CTL}/joint_trajectory", 10)
     peer.spin_until(lambda: pub.get_subscription_count() > 0, 10.0, "the controller's trajectory topic")
-    pub.publish(traj)
+    # A volatile message sent just as the topic matches can be missed (the reader may match
+    # the writer after the writer matched it): sent again each second until the controller says
+    # it took it, as a user would who sees no motion.
+    accepted = re.compile(r"joint_trajectory accepted: .* from t = ([0-9.]+) s")
+    for _ in range(10):
+        pub.publish(traj)
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline and not accepted.search(ctl.stderr()):
+            peer.spin_for(0.05)
+        if accepted.search(ctl.stderr()):
+            break
+    found = accepted.findall(ctl.stderr())
+    assert len(found) == 1, ctl.stderr()[-2000:]
+    t_start = float(found[0])
     stamp = lambda b: secs(deserialize_message(b, JointState).header.stamp)  # noqa: E731
-    t_sent = stamp(recorded[-1][1])
-    peer.spin_until(lambda: stamp(recorded[-1][1]) > t_sent + LEAD_S + EXCITATION_S + 0.5,
+    peer.spin_until(lambda: stamp(recorded[-1][1]) > t_start + LEAD_S + EXCITATION_S + 0.5,
                     EXCITATION_S + LEAD_S + 30.0, "the excitation's end")
 
     bag = tmp_path / "excite"

@@ -61,6 +61,10 @@ impl Recording {
     }
 }
 
+/// Below this RMS speed over the recording (rad/s, m/s) a joint is said not to be excited: the
+/// excitation's is about 0.1 rad/s per 0.1 rad of amplitude.
+pub const MIN_EXCITATION_RMS_SPEED: f64 = 0.01;
+
 /// Why a robot's reports could not be made a [`Recording`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ReportsError {
@@ -631,6 +635,16 @@ pub fn identify(
     }
     let (_, vs, vst, FrictionFit { x, dropped, .. }) = best.expect("a grid point");
     let mut notes = Vec::new();
+    // A joint that hardly moved tells nothing of its friction (a recording of a robot at rest,
+    // an excitation that was never run).
+    for (j, name) in joints.iter().enumerate() {
+        let rms = (v_f.iter().skip(j).step_by(n).map(|v| v * v).sum::<f64>() / m as f64).sqrt();
+        if rms < MIN_EXCITATION_RMS_SPEED {
+            notes.push(format!(
+                "{name}: hardly moved (RMS speed {rms:.2e} rad/s, under {MIN_EXCITATION_RMS_SPEED}): its friction is not identified; run an excitation (smcspo identify --write-excitation)"
+            ));
+        }
+    }
 
     // Friction coefficients.
     let mut viscous = vec![0.0; n];

@@ -133,3 +133,26 @@ fn identified_compensation_meets_the_targets_on_the_plant_error_overlay() {
         );
     }
 }
+
+/// A recording in which the arm did not move (an excitation never run) says so per joint, and
+/// the excitation's does not.
+#[test]
+fn a_recording_at_rest_is_said_not_to_excite_the_joints() {
+    let setup = plant_error("I");
+    for (amplitude, expect) in [(0.0, true), (0.5, false)] {
+        let ex = Excitation {
+            duration_s: 5.0,
+            amplitude_rad: amplitude,
+            noise: Some(false),
+        };
+        let (rec, _) = identify::excite(&setup, &ex).unwrap();
+        let fit = identify::identify(&setup.model, &rec, &IdentifyOptions::default()).unwrap();
+        for j in setup.model.joint_names() {
+            let said = fit
+                .notes
+                .iter()
+                .any(|n| n.starts_with(&format!("{j}: hardly moved")));
+            assert_eq!(said, expect, "amplitude {amplitude}, {j}: {:?}", fit.notes);
+        }
+    }
+}
