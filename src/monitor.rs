@@ -108,7 +108,8 @@ impl Partial {
     }
 }
 
-/// A stamp this much older than the newest one means the simulation started again (s).
+/// A stamp this much older than the newest one, and this close to 0, means the simulation started
+/// again (s).
 const RESTART_S: f64 = 0.5;
 
 fn key(t: Time) -> i64 {
@@ -515,7 +516,9 @@ impl Monitor {
             // arrives, before anything is dropped as old below.
             if let Some(k) = arrived {
                 let restart_ns = (RESTART_S * 1e9) as i64;
-                if newest.is_some_and(|n| k < n - restart_ns) {
+                // A run starts again at 0: a message only delayed (a stall of one topic in a
+                // lockstep run going several times real time) is late, not a restart.
+                if k < restart_ns && newest.is_some_and(|n| k < n - restart_ns) {
                     samples.clear();
                     partial.retain(|k2, _| *k2 <= k + restart_ns);
                     newest = Some(k);
