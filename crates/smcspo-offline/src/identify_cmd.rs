@@ -147,10 +147,11 @@ fn bag_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
             .and_then(|s| s.to_str())
             .unwrap_or("")
             .to_string();
-        match stem.rsplit_once('_') {
-            Some((name, i)) if i.parse::<u64>().is_ok() => {
-                (name.to_string(), i.parse::<u64>().ok(), stem)
-            }
+        match stem
+            .rsplit_once('_')
+            .map(|(name, i)| (name, i.parse::<u64>()))
+        {
+            Some((name, Ok(i))) => (name.to_string(), Some(i), stem),
             _ => (stem.clone(), None, stem),
         }
     });
@@ -158,7 +159,8 @@ fn bag_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
 }
 
 /// Read a recording from a rosbag2 recording in MCAP (`ros2 bag record -s mcap`, `smcspo_monitor
-/// --record`): a `.mcap` file, or a bag directory and its `.mcap` files in name order. The
+/// --record`): a `.mcap` file, or a bag directory and its files in recording order
+/// ([`bag_files`]). The
 /// `sensor_msgs/msg/JointState` messages on `topic` give the positions and efforts of every
 /// joint of the model, found by name in each message (in any order, other joints ignored);
 /// their header stamps (the log times if no message is stamped) are resampled uniformly
